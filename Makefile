@@ -1,0 +1,83 @@
+# cw1 — one entry point for setup, demo, tests and benchmarks on Debian 12.
+#   make setup   install what is missing (apt, venv), build the catkin workspace
+#   make demo    the main job: the youBot demo, headless, on the bundled bag
+#   make test    setup, then every pytest and rostest test (non-zero on any failure)
+#   make bench   the benchmarks (figures, no pass/fail)
+SHELL := /bin/bash
+.DEFAULT_GOAL := help
+
+ROOT    := $(CURDIR)
+SYS_PY  := /usr/bin/python3
+VENV    := $(ROOT)/.venv
+WS      ?= $(ROOT)/.catkin_ws
+SUDO    := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+# Debian's ROS 1 and the tools around it.
+APT_PKGS := ros-core-dev python3-rospy python3-tf2-ros python3-tf2-geometry-msgs \
+	python3-rosbag python3-rostest ros-message-generation catkin rosbash \
+	ros-std-msgs ros-geometry-msgs ros-sensor-msgs rviz ros-robot-state-publisher \
+	tf2-tools liburdfdom-tools python3-pykdl python3-numpy python3-scipy \
+	python3-matplotlib python3-yaml python3-venv python3-pip graphviz xvfb
+# catkin and every node must see Debian's Python, whatever pyenv puts on PATH.
+CLEAN_PATH := /usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin
+
+.PHONY: help setup apt venv build demo test pytest rostest bench clean
+
+help:
+	@sed -n '2,6p' Makefile | sed 's/^# *//'
+
+setup: apt venv build
+
+apt:
+	@missing=$$(for p in $(APT_PKGS); do \
+	  dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null | grep -q 'ok installed' || echo $$p; done); \
+	if [ -n "$$missing" ]; then \
+	  echo "apt: installing" $$missing; \
+	  $(SUDO) apt-get update -qq && \
+	  DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq $$missing >/dev/null; \
+	else echo "apt: all $(words $(APT_PKGS)) packages present"; fi
+
+venv: $(VENV)/.requirements.stamp
+
+$(VENV)/.requirements.stamp: requirements.txt
+	@[ -x $(VENV)/bin/python ] || $(SYS_PY) -m venv --system-site-packages $(VENV)
+	@$(VENV)/bin/python -m pip install -q --disable-pip-version-check -r requirements.txt 2>&1 \
+	  | grep -v 'is ignored: it is neither' || true
+	@$(VENV)/bin/python -c 'import xacro, urdf_parser_py, mpmath, pytest, hypothesis, rospy, numpy'
+	@touch $@
+	@echo "venv: $(VENV) ready"
+
+build: apt venv
+	@mkdir -p $(WS)/src
+	@ln -sfn $(ROOT) $(WS)/src/cw1
+	@cd $(WS) && env -u PYTHONPATH PATH=$(CLEAN_PATH) catkin_make \
+	  -DPYTHON_EXECUTABLE=$(SYS_PY) -DCATKIN_ENABLE_TESTING=ON > $(WS)/build.log 2>&1 \
+	  || { tail -n 40 $(WS)/build.log; echo "catkin_make failed, see $(WS)/build.log"; exit 1; }
+	@echo "build: catkin workspace $(WS) ready (source env.sh)"
+
+demo: setup
+	@. ./env.sh && python scripts/demo.py
+
+test: setup
+	@status=0; \
+	$(MAKE) --no-print-directory pytest || status=1; \
+	$(MAKE) --no-print-directory rostest || status=1; \
+	exit $$status
+
+pytest:
+	@echo "== pytest: test/unit"
+	@. ./env.sh && python -m pytest
+
+rostest:
+	@echo "== rostest: test/ros (catkin_make run_tests)"
+	@rm -rf $(WS)/build/test_results
+	@. ./env.sh && cd $(WS) && catkin_make run_tests -j1 > $(WS)/rostest.log 2>&1; \
+	  rc=$$?; grep -E '^(\[ROSTEST\]|\[Testcase|SUMMARY|  \* RESULT|  \* TESTS|  \* ERRORS|  \* FAILURES|-- run_tests)' $(WS)/rostest.log || true; \
+	  [ $$rc = 0 ] || tail -n 60 $(WS)/rostest.log
+	@. ./env.sh && catkin_test_results $(WS)/build/test_results/cw1 >/dev/null; rc=$$?; \
+	  python scripts/test_summary.py $(WS)/build/test_results/cw1 && exit $$rc
+
+bench: setup
+	@. ./env.sh && for b in scripts/bench_*.py; do python $$b || exit 1; done
+
+clean:
+	rm -rf $(WS) demo bench

@@ -1,0 +1,38 @@
+<?xml version="1.0"?>
+<package format="3">
+  <name>cw1</name>
+  <version>0.1.0</version>
+  <description>
+    Rotation representations and forward kinematics of the KUKA youBot 5-DOF arm:
+    rotation conversion services (quaternion to Z-Y-X Euler angles, to rotation
+    vector, rotation matrix to quaternion), a standard-DH kinematics library, an
+    fkine node broadcasting the DH frames A1..A5 through tf2, a youBot arm xacro,
+    and a tool that derives DH parameters from a URDF.
+  </description>
+  <maintainer email="cw1-maintainers@example.com">cw1 maintainers</maintainer>
+  <license>MIT</license>
+
+  <buildtool_depend>catkin</buildtool_depend>
+
+  <build_depend>message_generation</build_depend>
+  <build_export_depend>message_runtime</build_export_depend>
+  <exec_depend>message_runtime</exec_depend>
+
+  <depend>std_msgs</depend>
+  <depend>geometry_msgs</depend>
+  <depend>sensor_msgs</depend>
+
+  <exec_depend>rospy</exec_depend>
+  <exec_depend>tf2_ros</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
+  <exec_depend>rosbag</exec_depend>
+  <exec_depend>robot_state_publisher</exec_depend>
+  <exec_depend>rviz</exec_depend>
+  <exec_depend>tf2_tools</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+
+  <test_depend>rostest</test_depend>
+  <test_depend>python3-pykdl</test_depend>
+  <test_depend>python3-scipy</test_depend>
+</package>

@@ -1,0 +1,8 @@
+"""Python packaging for catkin_python_setup(): the pure library and the ROS adapters."""
+from catkin_pkg.python_setup import generate_distutils_setup
+from setuptools import setup
+
+setup(**generate_distutils_setup(
+    packages=["cw1", "cw1_ros"],
+    package_dir={"cw1": "cw1", "cw1_ros": "src/cw1_ros"},
+))

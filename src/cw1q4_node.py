@@ -1,0 +1,62 @@
+#!/usr/bin/python3
+"""rotation_converter: the cw1 rotation-conversion services (coursework Q4).
+
+Services (names relative to the node's namespace, so remappable):
+  quat2zyx        cw1/quat2zyx         quaternion (x, y, z, w) -> Z-Y-X Euler angles
+                                       (x, y, z) with R = Rz(z)·Ry(y)·Rx(x), radians
+  quat2rodrigues  cw1/quat2rodrigues   quaternion -> rotation vector θ·k, θ in [0, π]
+  rotmat2quat     cw1/rotmat2quat      9 numbers, row-major -> unit quaternion, w >= 0
+
+All the mathematics is in cw1.rotations; this node only converts messages.
+Invalid input (zero, NaN or inf quaternion; a matrix of the wrong length, with
+non-finite entries, not orthonormal within 1e-6, or a reflection) is answered
+with a rospy.ServiceException naming the problem, and the node keeps serving.
+"""
+import rospy
+from geometry_msgs.msg import Quaternion
+from std_msgs.msg import Float64
+
+from cw1.rotations import matrix_to_quat, quat_to_rotvec, quat_to_zyx
+from cw1.srv import (quat2rodrigues, quat2rodriguesResponse, quat2zyx,
+                     quat2zyxResponse, rotmat2quat, rotmat2quatResponse)
+
+
+def _convert(function, value, what):
+    """Run a library conversion; a ValueError becomes a ServiceException."""
+    try:
+        return function(value)
+    except ValueError as exc:
+        rospy.logdebug("rejected %s: %s", what, exc)
+        raise rospy.ServiceException(f"invalid {what}: {exc}") from None
+
+
+def _quaternion(msg):
+    return (msg.x, msg.y, msg.z, msg.w)
+
+
+def handle_quat2zyx(req):
+    x, y, z = _convert(quat_to_zyx, _quaternion(req.q), "quaternion")
+    return quat2zyxResponse(Float64(x), Float64(y), Float64(z))
+
+
+def handle_quat2rodrigues(req):
+    x, y, z = _convert(quat_to_rotvec, _quaternion(req.q), "quaternion")
+    return quat2rodriguesResponse(Float64(x), Float64(y), Float64(z))
+
+
+def handle_rotmat2quat(req):
+    x, y, z, w = _convert(matrix_to_quat, tuple(req.R.data), "rotation matrix")
+    return rotmat2quatResponse(Quaternion(x, y, z, w))
+
+
+def main():
+    rospy.init_node("rotation_converter")
+    rospy.Service("quat2zyx", quat2zyx, handle_quat2zyx)
+    rospy.Service("quat2rodrigues", quat2rodrigues, handle_quat2rodrigues)
+    rospy.Service("rotmat2quat", rotmat2quat, handle_rotmat2quat)
+    rospy.loginfo("rotation_converter: serving quat2zyx, quat2rodrigues, rotmat2quat")
+    rospy.spin()
+
+
+if __name__ == "__main__":
+    main()
