@@ -1,0 +1,72 @@
+#!/usr/bin/python3
+"""Derive the standard DH table, joint polarity and offsets of a URDF serial chain and verify it.
+
+usage: urdf_to_dh.py URDF_OR_XACRO --base LINK --tip LINK [--yaml FILE] [--samples N] [--seed S]
+                     [--tol TOL] [--bound BOUND] [--name NAME]
+
+Prints the table (theta_i = polarity_i * q_i + offset_i + theta_i), the base and tool transforms
+(or that they are the identity) and the verification against the URDF's own forward kinematics
+on q = 0, the limits and N seeded random configurations. Exit status: 0 verified, 1 the
+verification failed (the first disagreeing joint is named; no YAML is written), 2 bad input.
+"""
+import argparse
+import os
+import sys
+
+_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _ensure_imports():
+    """Make cw1 importable from a source checkout; if urdf_parser_py is missing (Debian's
+    /usr/bin/python3 has no package for it) re-run under the project venv, which has it."""
+    if os.path.isdir(os.path.join(_ROOT, "cw1")) and _ROOT not in sys.path:
+        sys.path.insert(0, _ROOT)
+    try:
+        import urdf_parser_py  # noqa: F401
+    except ImportError:
+        venv_python = os.path.join(_ROOT, ".venv", "bin", "python")
+        if os.path.isfile(venv_python) and os.path.abspath(sys.executable) != os.path.abspath(venv_python):
+            os.execv(venv_python, [venv_python, os.path.abspath(__file__)] + sys.argv[1:])
+        sys.stderr.write("urdf_to_dh: the Python package urdf_parser_py (PyPI: urdfdom-py) is missing\n")
+        sys.exit(2)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("urdf", metavar="URDF_OR_XACRO", help="URDF file, or .xacro file (expanded with xacro)")
+    parser.add_argument("--base", required=True, help="base link of the chain")
+    parser.add_argument("--tip", required=True, help="tip link of the chain")
+    parser.add_argument("--yaml", metavar="FILE", help="write the verified model (cw1.dh.save_model format)")
+    parser.add_argument("--samples", type=int, default=1000, help="random configurations to verify (default 1000)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the random configurations (default 0)")
+    parser.add_argument("--tol", type=float, default=1e-9,
+                        help="tolerance of the parallel/intersecting/on-axis decisions (default 1e-9)")
+    parser.add_argument("--bound", type=float, default=1e-9,
+                        help="largest accepted FK error, metres and radians (default 1e-9)")
+    parser.add_argument("--name", help="model name (default ROBOT_BASE_to_TIP)")
+    args = parser.parse_args(argv)
+
+    _ensure_imports()
+    from cw1 import dh, urdf_dh
+
+    try:
+        der = urdf_dh.derive(args.urdf, args.base, args.tip, tol=args.tol, name=args.name)
+        print(urdf_dh.format_derivation(der))
+        report = urdf_dh.verify(der.model, der.chain, samples=args.samples, seed=args.seed, bound=args.bound)
+    except ValueError as exc:
+        sys.stderr.write("urdf_to_dh: error: %s\n" % exc)
+        return 2
+    print()
+    print(report.summary())
+    if not report.ok:
+        if args.yaml:
+            sys.stderr.write("urdf_to_dh: verification failed, %s not written\n" % args.yaml)
+        return 1
+    if args.yaml:
+        dh.save_model(der.model, args.yaml)
+        print("model written to %s" % args.yaml)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
