@@ -21,13 +21,18 @@ from cw1.srv import (quat2rodrigues, quat2rodriguesResponse, quat2zyx,
                      quat2zyxResponse, rotmat2quat, rotmat2quatResponse)
 
 
-def _convert(function, value, what):
-    """Run a library conversion; a ValueError becomes a ServiceException."""
+def _convert(function, value):
+    """Run a library conversion; its ValueError becomes a ServiceException.
+
+    The library's message already says what was wrong ("quaternion has zero
+    norm", "rotation matrix is a reflection (det = -1)", ...); rospy sends it to
+    the client as "service cannot process request: <message>".
+    """
     try:
         return function(value)
     except ValueError as exc:
-        rospy.logdebug("rejected %s: %s", what, exc)
-        raise rospy.ServiceException(f"invalid {what}: {exc}") from None
+        rospy.logdebug("rejected request: %s", exc)
+        raise rospy.ServiceException(str(exc)) from None
 
 
 def _quaternion(msg):
@@ -35,17 +40,17 @@ def _quaternion(msg):
 
 
 def handle_quat2zyx(req):
-    x, y, z = _convert(quat_to_zyx, _quaternion(req.q), "quaternion")
+    x, y, z = _convert(quat_to_zyx, _quaternion(req.q))
     return quat2zyxResponse(Float64(x), Float64(y), Float64(z))
 
 
 def handle_quat2rodrigues(req):
-    x, y, z = _convert(quat_to_rotvec, _quaternion(req.q), "quaternion")
+    x, y, z = _convert(quat_to_rotvec, _quaternion(req.q))
     return quat2rodriguesResponse(Float64(x), Float64(y), Float64(z))
 
 
 def handle_rotmat2quat(req):
-    x, y, z, w = _convert(matrix_to_quat, tuple(req.R.data), "rotation matrix")
+    x, y, z, w = _convert(matrix_to_quat, tuple(req.R.data))
     return rotmat2quatResponse(Quaternion(x, y, z, w))
 
 

@@ -6,6 +6,7 @@ import unittest
 import numpy as np
 import rospy
 import rostest
+import yaml
 from geometry_msgs.msg import Quaternion
 from scipy.spatial.transform import Rotation
 from std_msgs.msg import Float64MultiArray
@@ -95,12 +96,15 @@ class RotationServicesTest(unittest.TestCase):
             np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12)
 
     def test_bad_quaternions_are_rejected_and_node_lives_on(self):
-        bad = {"zero norm": (0, 0, 0, 0), "non-finite NaN": (np.nan, 0, 0, 1),
-               "non-finite inf": (0, np.inf, 0, 1), "non-finite -inf": (0, 0, -np.inf, 1)}
+        # (quaternion, the reason the answer must give)
+        bad = [((0, 0, 0, 0), "quaternion has zero norm"),
+               ((np.nan, 0, 0, 1), "quaternion has non-finite components"),
+               ((0, np.inf, 0, 1), "quaternion has non-finite components"),
+               ((0, 0, -np.inf, 1), "quaternion has non-finite components")]
         for service in ("quat2zyx", "quat2rodrigues"):
-            for label, q in bad.items():
-                with self.subTest(service=service, case=label):
-                    with self.assertRaisesRegex(rospy.ServiceException, "invalid quaternion"):
+            for q, reason in bad:
+                with self.subTest(service=service, q=q):
+                    with self.assertRaisesRegex(rospy.ServiceException, reason):
                         self.proxies[service](Quaternion(*q))
                     self.assert_still_serving()
 
@@ -108,16 +112,17 @@ class RotationServicesTest(unittest.TestCase):
         reflection = np.diag([1.0, 1.0, -1.0])
         sheared = np.eye(3)
         sheared[0, 1] = 1e-3
+        # reason the answer must give -> request data
         bad = {
-            "8 numbers": [1.0] * 8,
-            "10 numbers": [0.0] * 10,
-            "non-finite": [np.nan] + [0.0] * 8,
-            "orthonormal": list(sheared.ravel()),
-            "reflection": list(reflection.ravel()),
+            r"expected 9 numbers, got 8": [1.0] * 8,
+            r"expected 9 numbers, got 10": [0.0] * 10,
+            r"non-finite": [np.nan] + [0.0] * 8,
+            r"not orthonormal \(max \|R\^T R - I\| = 1\.0e-03 > 1e-06\)": list(sheared.ravel()),
+            r"is a reflection \(det = -1\)": list(reflection.ravel()),
         }
-        for label, data in bad.items():
-            with self.subTest(case=label):
-                with self.assertRaisesRegex(rospy.ServiceException, "invalid rotation matrix"):
+        for reason, data in bad.items():
+            with self.subTest(reason=reason):
+                with self.assertRaisesRegex(rospy.ServiceException, reason):
                     self.proxies["rotmat2quat"](Float64MultiArray(data=data))
                 self.assert_still_serving()
         # within the 1e-6 tolerance is accepted
@@ -132,13 +137,8 @@ class RotationServicesTest(unittest.TestCase):
             ["rosservice", "call", "/quat2zyx",
              "{q: {x: 0.0, y: 0.0, z: 0.7071067811865476, w: 0.7071067811865476}}"],
             capture_output=True, text=True, timeout=60, check=True).stdout
-        values = {}
-        section = None
-        for line in out.splitlines():
-            if line and not line.startswith(" "):
-                section = line.rstrip(":")
-            elif "data:" in line:
-                values[section] = float(line.split(":", 1)[1])
+        # rosservice prints the response as YAML: {x: {data: ...}, y: ..., z: ...}
+        values = {key: field["data"] for key, field in yaml.safe_load(out).items()}
         self.assertEqual(set(values), {"x", "y", "z"}, out)
         self.assertAlmostEqual(values["z"], np.pi / 2, places=12)
         self.assertAlmostEqual(values["x"], 0.0, places=12)
