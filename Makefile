@@ -9,7 +9,7 @@ SHELL := /bin/bash
 ROOT    := $(CURDIR)
 SYS_PY  := /usr/bin/python3
 VENV    := $(ROOT)/.venv
-WS      ?= $(ROOT)/.catkin_ws
+WS      ?= $(ROOT)/build/catkin_ws
 SUDO    := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 # Debian's ROS 1 and the tools around it.
 APT_PKGS := ros-core-dev python3-rospy python3-tf2-ros python3-tf2-geometry-msgs \
@@ -47,8 +47,15 @@ $(VENV)/.requirements.stamp: requirements.txt
 	@echo "venv: $(VENV) ready"
 
 build: apt venv
-	@mkdir -p $(WS)/src
-	@ln -sfn $(ROOT) $(WS)/src/cw1
+	@# The package in the workspace is a folder of links to the repository's
+	@# entries, all but build/: a link to the whole repository would hold the
+	@# workspace inside itself, a loop that rosrun's search trips over.
+	@if [ -L $(WS)/src/cw1 ]; then rm $(WS)/src/cw1; fi
+	@mkdir -p $(WS)/src/cw1
+	@for entry in $$(ls -A $(ROOT)); do \
+	  case $$entry in build|.git) ;; *) ln -sfn $(ROOT)/$$entry $(WS)/src/cw1/$$entry ;; esac; \
+	done
+	@find $(WS)/src/cw1 -maxdepth 1 -xtype l -delete
 	@cd $(WS) && env -u PYTHONPATH PATH=$(CLEAN_PATH) catkin_make \
 	  -DPYTHON_EXECUTABLE=$(SYS_PY) -DCATKIN_ENABLE_TESTING=ON > $(WS)/build.log 2>&1 \
 	  || { tail -n 40 $(WS)/build.log; echo "catkin_make failed, see $(WS)/build.log"; exit 1; }

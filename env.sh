@@ -3,7 +3,7 @@
 # venv's tools (xacro, pytest) work, and Python is Debian's /usr/bin/python3
 # (through the venv, which is made from it) whatever pyenv puts on PATH.
 _cw1_root="$(cd "$(dirname "${BASH_SOURCE[0]:-$0}")" && pwd)"
-_cw1_ws="${CW1_WS:-$_cw1_root/.catkin_ws}"
+_cw1_ws="${CW1_WS:-$_cw1_root/build/catkin_ws}"
 if [ ! -f "$_cw1_ws/devel/setup.bash" ] || [ ! -x "$_cw1_root/.venv/bin/python" ]; then
   echo "env.sh: run 'make setup' in $_cw1_root first" >&2
   return 1 2>/dev/null || exit 1
