@@ -13,6 +13,7 @@ import numpy as np
 import PyKDL
 import rospy
 import rostest
+from handshake import handshake
 import tf2_ros
 import yaml
 from sensor_msgs.msg import JointState
@@ -89,6 +90,18 @@ class Fkine5bTest(unittest.TestCase):
                or cls.listener.tf_sub.get_num_connections() < 2) \
                 and rospy.Time.now() < deadline and not rospy.is_shutdown():
             rospy.sleep(0.05)
+        # Probes (home pose, 500 s + k ms) until each node's frames come back.
+        for pub, names, base, last in ((cls.pub, ARM, "base_link", FRAMES[-1]),
+                                       (cls.other_pub, [], "u_base", OTHER_FRAMES[-1])):
+            handshake(lambda k, pub=pub, names=names: cls.probe(pub, names, 500.0 + 1e-3 * k),
+                      lambda stamp, base=base, last=last: cls.buffer.can_transform(base, last, stamp))
+
+    @classmethod
+    def probe(cls, pub, names, t):
+        msg = JointState(name=list(names), position=[0.0] * 5)
+        msg.header.stamp = rospy.Time.from_sec(t)
+        pub.publish(msg)
+        return msg.header.stamp
 
     def setUp(self):
         self.assertGreaterEqual(self.pub.get_num_connections(), 1, "node not subscribed to /joint_states")

@@ -17,6 +17,7 @@ import numpy as np
 import PyKDL
 import rospy
 import rostest
+from handshake import handshake
 import tf2_ros
 from sensor_msgs.msg import JointState
 from urdf_parser_py.urdf import URDF
@@ -66,6 +67,17 @@ class Fkine5dTest(unittest.TestCase):
                or not cls.buffer.can_transform("arm_link_5", "arm_link_ee", rospy.Time(0))) \
                 and rospy.Time.now() < deadline and not rospy.is_shutdown():
             rospy.sleep(0.05)
+        # Probes (500 s + k/2 s: robot_state_publisher wants stamps well apart) until the
+        # frames of both the node and robot_state_publisher come back.
+        handshake(cls.probe, lambda stamp: cls.buffer.can_transform("base_link", "A5", stamp)
+                  and cls.buffer.can_transform("base_link", "arm_link_4", stamp))
+
+    @classmethod
+    def probe(cls, k):
+        msg = JointState(name=list(ARM), position=[0.1] * 5)
+        msg.header.stamp = rospy.Time.from_sec(500.0 + 0.5 * k)
+        cls.pub.publish(msg)
+        return msg.header.stamp
 
     def lookup(self, child, stamp):
         ok = self.buffer.can_transform("base_link", child, stamp, TIMEOUT)

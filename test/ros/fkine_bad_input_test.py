@@ -14,6 +14,7 @@ import unittest
 
 import rospy
 import rostest
+from handshake import handshake
 from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
 
@@ -61,6 +62,22 @@ class FkineBadInputTest(unittest.TestCase):
         while (cls.pub.get_num_connections() < 1 or cls.sub.get_num_connections() < 1) \
                 and rospy.get_time() < deadline and not rospy.is_shutdown():
             rospy.sleep(0.05)
+        # Probes at 1000 s + k ms: good messages, part of the record checked below.
+        # Probes sent before the connections were complete never arrive.
+        cls.probes = [s for s in handshake(cls.send_probe, cls.probe_arrived) if cls.probe_arrived(s)]
+
+    @classmethod
+    def send_probe(cls, k):
+        stamp = rospy.Time.from_sec(1000.0 + 1e-3 * k)
+        msg = JointState(name=list(ARM), position=list(GOOD_Q))
+        msg.header.stamp = stamp
+        cls.pub.publish(msg)
+        return stamp
+
+    @classmethod
+    def probe_arrived(cls, stamp):
+        with cls.lock:
+            return sum(t.header.stamp == stamp for t in cls.seen) >= 5
 
     @classmethod
     def on_tf(cls, msg):
@@ -95,7 +112,7 @@ class FkineBadInputTest(unittest.TestCase):
     def test_bad_messages_are_skipped_and_the_node_keeps_working(self):
         self.assertGreaterEqual(self.pub.get_num_connections(), 1, "node not subscribed to /joint_states")
         self.assertGreaterEqual(self.sub.get_num_connections(), 1, "no /tf publisher connected")
-        good, bad = [], {}
+        good, bad = list(self.probes), {}
         t = 2000.0
         self.send_good(rospy.Time.from_sec(t))
         good.append(rospy.Time.from_sec(t))
