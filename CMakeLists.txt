@@ -31,7 +31,7 @@ catkin_install_python(PROGRAMS
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 
-install(DIRECTORY launch urdf
+install(DIRECTORY launch urdf data
   DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}
 )
 

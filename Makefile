@@ -16,7 +16,7 @@ APT_PKGS := ros-core-dev python3-rospy python3-tf2-ros python3-tf2-geometry-msgs
 	python3-rosbag python3-rostest ros-message-generation catkin rosbash \
 	ros-std-msgs ros-geometry-msgs ros-sensor-msgs rviz ros-robot-state-publisher \
 	tf2-tools liburdfdom-tools python3-pykdl python3-numpy python3-scipy \
-	python3-matplotlib python3-yaml python3-venv python3-pip graphviz xvfb
+	python3-matplotlib python3-pil python3-yaml python3-venv python3-pip graphviz xvfb
 # catkin and every node must see Debian's Python, whatever pyenv puts on PATH.
 CLEAN_PATH := /usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin
 

@@ -1,0 +1,46 @@
+<?xml version="1.0"?>
+<!--
+  Coursework Q5b: DH frames A1..A5 of the coursework's simplified youBot arm (model "5b", its
+  joint readings are the DH joint variables: zero = the arm straight up).
+
+  The fkine node (fkine_5b) reads the 5b readings on /joint_states and broadcasts
+  base_link -> A1 .. A5 stamped with the message stamp.  robot_state_publisher draws the youBot
+  model from URDF readings on 'robot_joint_states' (default /youbot/joint_states).  The bundled
+  bag carries the same motion on both topics, so the model and the frames move together.
+
+    roslaunch cw1 cw1q5b.launch                      bundled bag in a loop, rviz
+    roslaunch cw1 cw1q5b.launch rviz:=false          headless
+    roslaunch cw1 cw1q5b.launch play_bag:=false      live topics, wall clock
+-->
+<launch>
+  <arg name="play_bag" default="true"
+       doc="true: play 'bag' with its clock (use_sim_time); false: listen to live topics"/>
+  <arg name="bag" default="$(find cw1)/data/youbot_5b.bag"
+       doc="bag with 5b readings on /joint_states and URDF readings on /youbot/joint_states"/>
+  <arg name="loop" default="true" doc="replay the bag from its start when it ends"/>
+  <arg name="rate" default="1.0" doc="playback speed factor of the bag"/>
+  <arg name="robot_joint_states" default="/youbot/joint_states"
+       doc="topic of the URDF joint readings that robot_state_publisher draws"/>
+  <arg name="rviz" default="true" doc="start rviz with 'rviz_config'"/>
+  <arg name="rviz_config" default="$(find cw1)/launch/cw1q5b.rviz" doc="rviz configuration file"/>
+
+  <param if="$(arg play_bag)" name="use_sim_time" value="true"/>
+
+  <param name="robot_description" command="xacro $(find cw1)/urdf/youbot_arm.urdf.xacro"/>
+
+  <node pkg="robot_state_publisher" type="robot_state_publisher" name="robot_state_publisher">
+    <param name="publish_frequency" value="1000.0"/>
+    <remap from="joint_states" to="$(arg robot_joint_states)"/>
+  </node>
+
+  <node pkg="cw1" type="cw1q5b_node.py" name="fkine_5b" output="screen" respawn="true"/>
+
+  <group if="$(arg play_bag)">
+    <node if="$(arg loop)" pkg="rosbag" type="play" name="bag_player"
+          args="--clock --loop --rate=$(arg rate) $(arg bag)"/>
+    <node unless="$(arg loop)" pkg="rosbag" type="play" name="bag_player"
+          args="--clock --rate=$(arg rate) $(arg bag)"/>
+  </group>
+
+  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(arg rviz_config)"/>
+</launch>
