@@ -12,6 +12,9 @@ fi
 PATH="$(printf '%s' "$PATH" | tr ':' '\n' | grep -v '/\.pyenv/' | paste -sd: -)"
 export PATH
 unset PYENV_VERSION
+# devel/setup.bash runs Debian's profile.d scripts, which set ROS_MASTER_URI to
+# localhost: keep the user's value, if any, to apply the default below.
+_cw1_master_uri="${ROS_MASTER_URI:-}"
 # shellcheck disable=SC1091
 source "$_cw1_ws/devel/setup.bash"
 # shellcheck disable=SC1091
@@ -21,6 +24,6 @@ VIRTUAL_ENV_DISABLE_PROMPT=1 source "$_cw1_root/.venv/bin/activate"
 if [ -z "${ROS_IP:-}" ] && [ -z "${ROS_HOSTNAME:-}" ]; then
   export ROS_IP=127.0.0.1
 fi
-export ROS_MASTER_URI="${ROS_MASTER_URI:-http://127.0.0.1:11311}"
+export ROS_MASTER_URI="${_cw1_master_uri:-http://127.0.0.1:11311}"
 export CW1_ROOT="$_cw1_root"
-unset _cw1_root _cw1_ws
+unset _cw1_root _cw1_ws _cw1_master_uri

@@ -138,15 +138,16 @@ def _readonly(arr: np.ndarray) -> np.ndarray:
 class _Kinematics:
     """Constants derived once from a model, used by the FK functions (read-only arrays).
 
-    Single configuration (``fkine``): with ``x = sin(q @ E + e0)`` = (cos th_1, sin th_1, cos th_2,
-    ...), the flattened link matrices are ``x @ G + R`` (G block-diagonal, one 2x16 block per joint),
-    i.e. one trig call and two small matrix products build all n link matrices.
+    Single configuration (``fkine``): with ``x`` = (cos th_1, sin th_1, cos th_2, ...), the flattened
+    link matrices are ``x @ G + R`` (G block-diagonal, one 2x16 block per joint), i.e. one cos and
+    one sin call and two small matrix products build all n link matrices. (cos is not taken as
+    sin(th + pi/2): for large readings th + pi/2 rounds, and the frames would stop being rigid.)
 
     Batch: A_i = Rz(th_i) . C_i with the constant C_i = Tz(d_i) Tx(a_i) Rx(alpha_i); the product by
     Rz acts on two columns only and the product by C_i is one matrix product per chunk.
     """
 
-    __slots__ = ("n", "shape", "pol", "off", "E", "e0", "G", "R", "zeros", "base", "base_is_identity",
+    __slots__ = ("n", "shape", "pol", "off", "G", "R", "zeros", "base", "base_is_identity",
                  "tool", "tool_is_identity", "CT", "CT_tool", "base_cols")
 
     def __init__(self, m: "DHModel"):
@@ -156,15 +157,6 @@ class _Kinematics:
         ca, sa = np.cos(m.alpha), np.sin(m.alpha)
         self.pol = _readonly(m.polarity)
         self.off = _readonly(m.offset + m.theta)
-        # x[2i] = sin(th_i + pi/2) = cos(th_i), x[2i+1] = sin(th_i)
-        E = np.zeros((n, 2 * n))
-        E[np.arange(n), 2 * np.arange(n)] = m.polarity
-        E[np.arange(n), 2 * np.arange(n) + 1] = m.polarity
-        self.E = _readonly(E)
-        e0 = np.empty(2 * n)
-        e0[0::2] = self.off + np.pi / 2
-        e0[1::2] = self.off
-        self.e0 = _readonly(e0)
         # A_i = cos(th) * P_i + sin(th) * S_i + R_i, with
         #   A_i = [[c, -s ca,  s sa, a c],
         #          [s,  c ca, -c sa, a s],
@@ -425,9 +417,11 @@ def fkine(model: DHModel, q: Any) -> np.ndarray:
     q = check_joint_positions(model, q)
     k = model._kin
     n = k.n
-    x = q.dot(k.E)
-    x += k.e0
-    np.sin(x, out=x)                    # (cos th_1, sin th_1, ..., cos th_n, sin th_n)
+    th = q * k.pol
+    th += k.off
+    x = np.empty(2 * n)                 # (cos th_1, sin th_1, ..., cos th_n, sin th_n)
+    np.cos(th, out=x[0::2])
+    np.sin(th, out=x[1::2])
     A = x.dot(k.G)
     A += k.R
     A = A.reshape(n, 4, 4)
