@@ -13,7 +13,7 @@ import numpy as np
 import PyKDL
 import rospy
 import rostest
-from handshake import handshake
+from support import handshake
 import tf2_ros
 import yaml
 from sensor_msgs.msg import JointState

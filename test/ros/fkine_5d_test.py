@@ -17,7 +17,7 @@ import numpy as np
 import PyKDL
 import rospy
 import rostest
-from handshake import handshake
+from support import handshake
 import tf2_ros
 from sensor_msgs.msg import JointState
 from urdf_parser_py.urdf import URDF

@@ -14,7 +14,7 @@ import unittest
 
 import rospy
 import rostest
-from handshake import handshake
+from support import handshake, transform_is_finite
 from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
 
@@ -42,11 +42,6 @@ BAD = [
     ("no names, five positions", [], GOOD_Q),
     ("no names, seven positions", [], GOOD_Q + [0.0, 0.0]),
 ]
-
-
-def finite_transform(t):
-    p, r = t.transform.translation, t.transform.rotation
-    return all(math.isfinite(v) for v in (p.x, p.y, p.z, r.x, r.y, r.z, r.w))
 
 
 class FkineBadInputTest(unittest.TestCase):
@@ -138,7 +133,7 @@ class FkineBadInputTest(unittest.TestCase):
             seen = list(self.seen)
         self.assertTrue(seen)
         for tr in seen:
-            self.assertTrue(finite_transform(tr), f"non-finite transform on /tf: {tr}")
+            self.assertTrue(transform_is_finite(tr), f"non-finite transform on /tf: {tr}")
             self.assertEqual(tr.header.frame_id, "base_link")
         # (test_zero_stamp_is_replaced_by_now adds transforms stamped with the current time)
         stamps = {tr.header.stamp for tr in seen if tr.header.stamp < rospy.Time.from_sec(1e6)}
@@ -167,7 +162,7 @@ class FkineBadInputTest(unittest.TestCase):
         self.assertEqual(sorted(t.child_frame_id for t in fresh), FRAMES)
         for t in fresh:
             self.assertLessEqual(t.header.stamp, after)
-            self.assertTrue(finite_transform(t))
+            self.assertTrue(transform_is_finite(t))
 
 
 if __name__ == "__main__":

@@ -20,7 +20,7 @@ from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
 
 from cw1.models import YOUBOT_5D
-from handshake import handshake
+from support import handshake
 
 PKG = "cw1"
 BASE = "base_link"

@@ -18,26 +18,16 @@ import sys
 import threading
 import time
 import unittest
-import xmlrpc.client
 
-import rosgraph
 import rospy
 import rostest
 import tf2_ros
 from rosgraph_msgs.msg import Log
 from tf2_msgs.msg import TFMessage
+from support import wait_until, node_pid, transform_is_finite
 
 PKG = "cw1"
 NODE = "/fkine_5b"
-
-
-def node_pid(name):
-    try:
-        uri = rosgraph.Master(rospy.get_name()).lookupNode(name)
-        code, _, pid = xmlrpc.client.ServerProxy(uri).getPid(rospy.get_name())
-    except (rosgraph.MasterError, OSError):
-        return None
-    return pid if code == 1 else None
 
 
 class BagLoopTest(unittest.TestCase):
@@ -57,8 +47,7 @@ class BagLoopTest(unittest.TestCase):
     def on_tf(cls, msg):
         now = time.monotonic()
         for t in msg.transforms:
-            p, r = t.transform.translation, t.transform.rotation
-            if not all(math.isfinite(v) for v in (p.x, p.y, p.z, r.x, r.y, r.z, r.w)):
+            if not transform_is_finite(t):
                 cls.bad.append(t)
         if msg.transforms and msg.transforms[0].child_frame_id == "A1":
             with cls.lock:
@@ -70,13 +59,6 @@ class BagLoopTest(unittest.TestCase):
             with cls.lock:
                 cls.logs.append(msg)
 
-    def wait_for(self, condition, timeout, what):
-        deadline = time.monotonic() + timeout
-        while not condition():
-            if time.monotonic() > deadline:
-                self.fail(f"timed out after {timeout} s waiting for {what}")
-            time.sleep(0.01)
-
     def jumps(self):
         """Indices i of self.frames where the stamp is earlier than at i - 1."""
         with self.lock:
@@ -86,15 +68,15 @@ class BagLoopTest(unittest.TestCase):
     def test_loop(self):
         wanted = rospy.get_param("~jumps")
         warn_period = float(rospy.get_param(f"{NODE}/warn_period", 5.0))
-        self.wait_for(lambda: node_pid(NODE) is not None, 60, NODE)
+        wait_until(lambda: node_pid(NODE) is not None, 60, NODE)
         pid = node_pid(NODE)
-        self.wait_for(lambda: len(self.frames) > 0, 60, "the first frames")
+        wait_until(lambda: len(self.frames) > 0, 60, "the first frames")
         start = time.monotonic()
 
         def enough():
             idx, stamps = self.jumps()
             return len(idx) >= wanted and len(stamps) - idx[-1] >= 100
-        self.wait_for(enough, 120, f"{wanted} backward jumps of the stamps")
+        wait_until(enough, 120, f"{wanted} backward jumps of the stamps")
         duration = time.monotonic() - start
         idx, stamps = self.jumps()
 

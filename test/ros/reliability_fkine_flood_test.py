@@ -48,6 +48,7 @@ from tf2_msgs.msg import TFMessage
 
 from cw1.models import MODELS
 from cw1_ros import fkine as fk
+from support import wait_until
 
 PKG = "cw1"
 GRIPPER = ("gripper_finger_joint_l", "gripper_finger_joint_r")
@@ -267,13 +268,6 @@ class FloodTest(unittest.TestCase):
             with cls.lock:
                 cls.logs.append(msg)
 
-    def wait_for(self, condition, timeout, what):
-        deadline = time.monotonic() + timeout
-        while not condition():
-            if time.monotonic() > deadline:
-                self.fail(f"timed out after {timeout} s waiting for {what}")
-            time.sleep(0.01)
-
     def test_2_negative_stamp_cannot_be_sent(self):
         """ROS 1 time is unsigned on the wire: rospy refuses to publish a negative stamp.
 
@@ -284,7 +278,7 @@ class FloodTest(unittest.TestCase):
         pub = rospy.Publisher("joint_states_unsendable", JointState, queue_size=1)
         # rospy serialises only when someone listens
         sub = rospy.Subscriber("joint_states_unsendable", JointState, lambda m: None)
-        self.wait_for(lambda: pub.get_num_connections() >= 1, 30, "a subscriber")
+        wait_until(lambda: pub.get_num_connections() >= 1, 30, "a subscriber")
         msg = JointState(name=list(self.model.joint_names), position=[0.0] * self.model.n)
         msg.header.stamp.secs = -1
         with self.assertRaisesRegex(rospy.ROSSerializationException, "argument out of range"):
@@ -297,12 +291,12 @@ class FloodTest(unittest.TestCase):
         rate = float(rospy.get_param("~rate"))
         warn_period = float(rospy.get_param(f"{self.node}/warn_period", 5.0))
         master = rosgraph.Master(rospy.get_name())
-        self.wait_for(lambda: self.node in rosnode_names(master), 60, f"{self.node} to register")
+        wait_until(lambda: self.node in rosnode_names(master), 60, f"{self.node} to register")
         uri, pid = node_uri_and_pid(self.node)
         cpu_before = cpu_seconds(pid)
-        self.wait_for(lambda: self.pub.get_num_connections() >= 1, 30, "the node to subscribe")
-        self.wait_for(lambda: connected_to(self.tf_sub, uri), 30, "the node's /tf connection")
-        self.wait_for(lambda: connected_to(self.log_sub, uri), 30, "the node's /rosout connection")
+        wait_until(lambda: self.pub.get_num_connections() >= 1, 30, "the node to subscribe")
+        wait_until(lambda: connected_to(self.tf_sub, uri), 30, "the node's /tf connection")
+        wait_until(lambda: connected_to(self.log_sub, uri), 30, "the node's /rosout connection")
 
         plan = Plan(model, count, rospy.get_param("~seed"), rospy.Time.now() - rospy.Duration(3600),
                     rospy.get_param("~malformed_fraction"))
@@ -325,7 +319,7 @@ class FloodTest(unittest.TestCase):
         sentinel = JointState(name=list(model.joint_names), position=[0.1] * model.n)
         sentinel.header.stamp = rospy.Time(1, 234)
         self.pub.publish(sentinel)
-        self.wait_for(lambda: any(m.transforms and m.transforms[0].header.stamp == sentinel.header.stamp
+        wait_until(lambda: any(m.transforms and m.transforms[0].header.stamp == sentinel.header.stamp
                                   for _, m in list(self.tf[-50:])), 60, "the sentinel's frames")
         duration = (rospy.Time.now() - wall_start).to_sec()
         self.assertEqual(node_uri_and_pid(self.node)[1], pid, f"{self.node} restarted")

@@ -29,6 +29,7 @@ from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
 
 from cw1.models import MODELS
+from support import wait_until
 
 PKG = "cw1"
 NODE = "/fkine_5b"
@@ -86,13 +87,6 @@ class MasterLateTest(unittest.TestCase):
         out.start()
         return p, out
 
-    def wait_for(self, condition, timeout, what):
-        deadline = time.monotonic() + timeout
-        while not condition():
-            if time.monotonic() > deadline:
-                self.fail(f"timed out after {timeout} s waiting for {what}")
-            time.sleep(0.01)
-
     def test_node_before_master(self):
         model = MODELS["5b"]
         port = free_port()
@@ -103,7 +97,7 @@ class MasterLateTest(unittest.TestCase):
 
         # 1. the node first: it must wait for the master, not exit
         node, node_out = self.start([program, "__name:=fkine_5b"], env)
-        self.wait_for(lambda: any(WAITING in line for line in node_out.lines) or node.poll() is not None,
+        wait_until(lambda: any(WAITING in line for line in node_out.lines) or node.poll() is not None,
                       60, "the node to report that the master is missing")
         self.assertIsNone(node.poll(), "".join(node_out.lines))
 
@@ -119,7 +113,7 @@ class MasterLateTest(unittest.TestCase):
                 return True
             except (rosgraph.MasterError, OSError):
                 return False
-        self.wait_for(registered, 60, "the node to register with the late master")
+        wait_until(registered, 60, "the node to register with the late master")
         t_registered = time.monotonic()
         rospy.init_node("reliability_master_late_test", disable_signals=True)
 
@@ -131,9 +125,9 @@ class MasterLateTest(unittest.TestCase):
                 received.append(msg)
         tf_sub = rospy.Subscriber("/tf", TFMessage, on_tf, queue_size=None)
         pub = rospy.Publisher("joint_states", JointState, queue_size=100)
-        self.wait_for(lambda: pub.get_num_connections() >= 1, 60, "the node to subscribe")
+        wait_until(lambda: pub.get_num_connections() >= 1, 60, "the node to subscribe")
         node_uri = master.lookupNode(NODE)
-        self.wait_for(lambda: any(c.endpoint_id == node_uri for c in list(tf_sub.impl.connections)),
+        wait_until(lambda: any(c.endpoint_id == node_uri for c in list(tf_sub.impl.connections)),
                       60, "the node's /tf connection")
         # 3. no joint state yet: nothing broadcast
         self.assertEqual(received, [])
@@ -146,7 +140,7 @@ class MasterLateTest(unittest.TestCase):
             msg.header.stamp = rospy.Time(1_700_000_000 + k, 0)
             sent.append(msg)
             pub.publish(msg)
-        self.wait_for(lambda: len(received) >= len(sent), 30, "the frames of 20 joint states")
+        wait_until(lambda: len(received) >= len(sent), 30, "the frames of 20 joint states")
         with lock:
             got = list(received)
         self.assertEqual(len(got), len(sent))

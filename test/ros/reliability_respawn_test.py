@@ -10,21 +10,19 @@ right: for 5d, A5 is arm_link_ee of the URDF, and A1, A2, A3 sit at the origins 
 arm_link_3, arm_link_4; robot_state_publisher computes those from the same joint states, so the
 test looks both up through a tf2 buffer at a stamp both published and compares them (1e-6).
 """
-import math
 import os
 import signal
 import sys
 import threading
 import time
 import unittest
-import xmlrpc.client
 
 import numpy as np
-import rosgraph
 import rospy
 import rostest
 import tf2_ros
 from tf2_msgs.msg import TFMessage
+from support import wait_until, node_pid, transform_is_finite
 
 PKG = "cw1"
 NODE = "/fkine_5d"
@@ -33,16 +31,6 @@ FRAMES = ("A1", "A2", "A3", "A4", "A5")
 SAME_ORIGIN = {"A1": "arm_link_2", "A2": "arm_link_3", "A3": "arm_link_4", "A5": "arm_link_ee"}
 # the links robot_state_publisher moves (arm_link_ee hangs on arm_link_5 by a fixed joint)
 URDF_MOVING = ("arm_link_1", "arm_link_2", "arm_link_3", "arm_link_4", "arm_link_5")
-
-
-def node_pid(name):
-    """PID of a node, or None while it is not (or no longer) reachable."""
-    try:
-        uri = rosgraph.Master(rospy.get_name()).lookupNode(name)
-        code, _, pid = xmlrpc.client.ServerProxy(uri).getPid(rospy.get_name())
-    except (rosgraph.MasterError, OSError):
-        return None
-    return pid if code == 1 else None
 
 
 def matrix(t):
@@ -73,8 +61,7 @@ class RespawnTest(unittest.TestCase):
     def on_tf(cls, msg):
         now = time.monotonic()
         for t in msg.transforms:
-            p, r = t.transform.translation, t.transform.rotation
-            if not all(math.isfinite(v) for v in (p.x, p.y, p.z, r.x, r.y, r.z, r.w)):
+            if not transform_is_finite(t):
                 cls.bad.append(t)
         if msg.transforms and msg.transforms[0].child_frame_id == "A1":
             with cls.lock:
@@ -84,13 +71,6 @@ class RespawnTest(unittest.TestCase):
             for t in msg.transforms:
                 if t.child_frame_id in URDF_MOVING:
                     cls.urdf_stamps[t.child_frame_id].add(t.header.stamp)
-
-    def wait_for(self, condition, timeout, what):
-        deadline = time.monotonic() + timeout
-        while not condition():
-            if time.monotonic() > deadline:
-                self.fail(f"timed out after {timeout} s waiting for {what}")
-            time.sleep(0.005)
 
     def frames_since(self, t):
         with self.lock:
@@ -104,7 +84,7 @@ class RespawnTest(unittest.TestCase):
             with self.lock:
                 return [s for a, s in zip(self.arrivals, self.stamps)
                         if a > after and all(s in self.urdf_stamps[link] for link in URDF_MOVING)]
-        self.wait_for(lambda: len(common()) >= 5, 30, "stamps published by both nodes")
+        wait_until(lambda: len(common()) >= 5, 30, "stamps published by both nodes")
         stamp = common()[2]
         timeout = rospy.Duration(10.0)
         for frame, link in SAME_ORIGIN.items():
@@ -121,17 +101,17 @@ class RespawnTest(unittest.TestCase):
     def test_kill_and_respawn(self):
         kills = rospy.get_param("~kills")
         max_outage = rospy.get_param("~max_outage")
-        self.wait_for(lambda: node_pid(NODE) is not None, 60, f"{NODE}")
-        self.wait_for(lambda: self.frames_since(0.0) >= 50, 60, "frames from the bag")
+        wait_until(lambda: node_pid(NODE) is not None, 60, f"{NODE}")
+        wait_until(lambda: self.frames_since(0.0) >= 50, 60, "frames from the bag")
         outages = []
         for k in range(kills):
             pid = node_pid(NODE)
             self.assertIsNotNone(pid)
             t_kill = time.monotonic()
             os.kill(pid, signal.SIGKILL)
-            self.wait_for(lambda: node_pid(NODE) not in (None, pid), 60, "a new fkine_5d process")
+            wait_until(lambda: node_pid(NODE) not in (None, pid), 60, "a new fkine_5d process")
             t_new = time.monotonic()
-            self.wait_for(lambda: self.frames_since(t_new) >= 25, 60, "frames from the new process")
+            wait_until(lambda: self.frames_since(t_new) >= 25, 60, "frames from the new process")
             with self.lock:
                 window = [a for a in self.arrivals if a > t_kill - 1.0]
             outage = max(b - a for a, b in zip(window, window[1:]))

@@ -1,12 +1,17 @@
-"""Start-up handshake shared by the rostest scripts in this folder.
+"""Helpers shared by the rostest scripts in this folder.
 
-A ROS 1 connection is counted on the subscriber's side a moment before the
+handshake: a ROS 1 connection is counted on the subscriber's side a moment before the
 publisher adds it, so a message sent as soon as get_num_connections() says
 "connected" can still be dropped — for /joint_states into a node, and again for
 the node's /tf out to the test. `handshake` therefore sends probe messages, each
 with a fresh stamp, until one of them has come all the way back; only then does
 a test start sending the messages it checks.
 """
+import math
+import time
+import xmlrpc.client
+
+import rosgraph
 import rospy
 
 
@@ -27,3 +32,28 @@ def handshake(send_probe, arrived, timeout=30.0, period=0.25):
                 return stamps
             rospy.sleep(0.01)
     raise AssertionError(f"no probe came back within {timeout} s ({len(stamps)} sent)")
+
+
+def wait_until(condition, timeout, what, period=0.01):
+    """Poll condition() on the wall clock; AssertionError naming `what` after `timeout` s."""
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+        time.sleep(period)
+
+
+def transform_is_finite(t):
+    """True when every number of a geometry_msgs/TransformStamped is finite."""
+    p, r = t.transform.translation, t.transform.rotation
+    return all(math.isfinite(v) for v in (p.x, p.y, p.z, r.x, r.y, r.z, r.w))
+
+
+def node_pid(name):
+    """PID of a node, or None while it is not (or no longer) reachable."""
+    try:
+        uri = rosgraph.Master(rospy.get_name()).lookupNode(name)
+        code, _, pid = xmlrpc.client.ServerProxy(uri).getPid(rospy.get_name())
+    except (rosgraph.MasterError, OSError):
+        return None
+    return pid if code == 1 else None
