@@ -85,16 +85,26 @@ class BagLoopTest(unittest.TestCase):
         # time (TF_OLD_DATA, ignored); then it clears its buffer and takes the new stamps
         with self.lock:
             after_jump = [m.transforms[0].header.stamp for _, m in self.frames[idx[-1]:idx[-1] + 100]]
-            _, later = self.frames[idx[-1] + 50]
         missed = 0
         for s in after_jump:
             if self.buffer.can_transform("base_link", "A1", s, rospy.Duration(0)):
                 break
             missed += 1
-        stamp = later.transforms[0].header.stamp
-        self.assertTrue(self.buffer.can_transform("base_link", "A5", stamp, rospy.Duration(10.0)),
-                        f"tf2 listener has no base_link -> A5 at {stamp.to_sec()} after the jump")
-        got = self.buffer.lookup_transform("base_link", "A5", stamp).transform
+        # After the jumps the listener answers at the newest stamps with the node's values. The
+        # bag keeps looping (another jump clears the buffer again), so poll the newest frame.
+        later = None
+        deadline = time.monotonic() + 20.0
+        while later is None and time.monotonic() < deadline:
+            with self.lock:
+                _, newest = self.frames[-1]
+            stamp = newest.transforms[0].header.stamp
+            try:
+                got = self.buffer.lookup_transform("base_link", "A5", stamp).transform
+                later = newest
+            except tf2_ros.TransformException:      # not (or no longer) in the buffer
+                time.sleep(0.01)
+        self.assertIsNotNone(later, "tf2 listener never answered base_link -> A5 at a new stamp "
+                             "after the jumps")
         sent = later.transforms[4].transform
         for a, b in ((got.translation.x, sent.translation.x), (got.translation.y, sent.translation.y),
                      (got.translation.z, sent.translation.z), (got.rotation.w, sent.rotation.w)):
