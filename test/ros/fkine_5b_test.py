@@ -13,7 +13,7 @@ import numpy as np
 import PyKDL
 import rospy
 import rostest
-from support import handshake
+from support import handshake, kdl_frame_to_array, transform_to_array
 import tf2_ros
 import yaml
 from sensor_msgs.msg import JointState
@@ -52,24 +52,8 @@ def kdl_frames(q):
         f = PyKDL.Frame()
         if solver.JntToCart(jq, f, seg) < 0:
             raise RuntimeError("KDL forward kinematics failed")
-        out.append(kdl_to_array(f))
+        out.append(kdl_frame_to_array(f))
     return out
-
-
-def kdl_to_array(f):
-    T = np.eye(4)
-    for i in range(3):
-        for j in range(3):
-            T[i, j] = f.M[i, j]
-        T[i, 3] = f.p[i]
-    return T
-
-
-def transform_to_array(t):
-    """geometry_msgs/Transform -> 4x4 (quaternion to matrix by KDL)."""
-    r, p = t.rotation, t.translation
-    return kdl_to_array(PyKDL.Frame(PyKDL.Rotation.Quaternion(r.x, r.y, r.z, r.w),
-                                    PyKDL.Vector(p.x, p.y, p.z)))
 
 
 class Fkine5bTest(unittest.TestCase):

@@ -14,10 +14,9 @@ The joint axes and limits are read from /robot_description with urdf_parser_py.
 import unittest
 
 import numpy as np
-import PyKDL
 import rospy
 import rostest
-from support import handshake
+from support import handshake, transform_to_array
 import tf2_ros
 from sensor_msgs.msg import JointState
 from urdf_parser_py.urdf import URDF
@@ -30,18 +29,6 @@ LINKS = ["arm_link_2", "arm_link_3", "arm_link_4", "arm_link_5", "arm_link_ee"]
 N_CONFIGS = 20
 TIMEOUT = rospy.Duration(10.0)
 TOL = 1e-6
-
-
-def transform_to_array(t):
-    """geometry_msgs/Transform -> 4x4 (quaternion to matrix by KDL)."""
-    r, p = t.rotation, t.translation
-    m = PyKDL.Rotation.Quaternion(r.x, r.y, r.z, r.w)
-    T = np.eye(4)
-    for i in range(3):
-        for j in range(3):
-            T[i, j] = m[i, j]
-    T[:3, 3] = (p.x, p.y, p.z)
-    return T
 
 
 def distance_to_line(p, origin, direction):

@@ -48,7 +48,7 @@ from tf2_msgs.msg import TFMessage
 
 from cw1.models import MODELS
 from cw1_ros import fkine as fk
-from support import wait_until
+from support import kdl_frame_to_array, transform_to_array, wait_until
 
 PKG = "cw1"
 GRIPPER = ("gripper_finger_joint_l", "gripper_finger_joint_r")
@@ -82,23 +82,8 @@ def kdl_frames(model, q):
     for i in range(model.n):
         theta = float(model.polarity[i]) * q[i] + float(model.offset[i]) + float(model.theta[i])
         f = f * PyKDL.Frame.DH(float(model.a[i]), float(model.alpha[i]), float(model.d[i]), theta)
-        for r in range(3):
-            for c in range(3):
-                out[i, r, c] = f.M[r, c]
-            out[i, r, 3] = f.p[r]
-        out[i, 3, 3] = 1.0
+        out[i] = kdl_frame_to_array(f)
     return out
-
-
-def transform_matrix(t):
-    r, p = t.rotation, t.translation
-    f = PyKDL.Frame(PyKDL.Rotation.Quaternion(r.x, r.y, r.z, r.w), PyKDL.Vector(p.x, p.y, p.z))
-    T = np.eye(4)
-    for i in range(3):
-        for j in range(3):
-            T[i, j] = f.M[i, j]
-        T[i, 3] = f.p[i]
-    return T
 
 
 def node_uri_and_pid(name):
@@ -361,7 +346,7 @@ class FloodTest(unittest.TestCase):
             expected = kdl_frames(model, q)
             tol = 1e-9 if variant == "huge angles" else 1e-12
             for i, t in enumerate(m.transforms):
-                np.testing.assert_allclose(transform_matrix(t.transform), expected[i], rtol=0, atol=tol,
+                np.testing.assert_allclose(transform_to_array(t.transform), expected[i], rtol=0, atol=tol,
                                            err_msg=f"message {k} ({variant}) frame A{i + 1}")
 
         # 3. logging: no errors, every kind reported, throttled

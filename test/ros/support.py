@@ -11,6 +11,8 @@ import math
 import time
 import xmlrpc.client
 
+import numpy as np
+import PyKDL
 import rosgraph
 import rospy
 
@@ -57,3 +59,20 @@ def node_pid(name):
     except (rosgraph.MasterError, OSError):
         return None
     return pid if code == 1 else None
+
+
+def kdl_frame_to_array(f):
+    """PyKDL.Frame -> 4x4 numpy array."""
+    T = np.eye(4)
+    for i in range(3):
+        for j in range(3):
+            T[i, j] = f.M[i, j]
+        T[i, 3] = f.p[i]
+    return T
+
+
+def transform_to_array(t):
+    """geometry_msgs/Transform -> 4x4 numpy array (quaternion to matrix by PyKDL)."""
+    r, p = t.rotation, t.translation
+    return kdl_frame_to_array(PyKDL.Frame(PyKDL.Rotation.Quaternion(r.x, r.y, r.z, r.w),
+                                          PyKDL.Vector(p.x, p.y, p.z)))
