@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """The youBot forward-kinematics demo, headless: ``make demo`` (or ``python scripts/demo.py`` in env.sh).
 
 It runs ``roslaunch cw1 cw1q5d.launch`` (bundled bag in a loop, fkine_5d, robot_state_publisher,
