@@ -25,6 +25,7 @@ Functions
 ---------
 ``link_transform``                 one DH link matrix (broadcasting)
 ``fkine(model, q)``                base -> frame i for i = 1..n, shape (n, 4, 4), one pass
+``fkine_poses(model, q)``          the same frames as (x, y, z, qx, qy, qz, qw) tuples
 ``fkine_tool(model, q)``           base -> tool, shape (4, 4)
 ``fkine_batch(model, Q)``          base -> tool for N configurations, shape (N, 4, 4)
 ``fkine_batch_all(model, Q)``      base -> frame i for N configurations, shape (N, n, 4, 4)
@@ -35,6 +36,7 @@ Functions
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,6 +44,8 @@ from typing import Any, Optional, Tuple, Union
 
 import numpy as np
 import yaml
+
+from cw1.rotations import _m2q_1
 
 __all__ = [
     "DHModel",
@@ -51,6 +55,7 @@ __all__ = [
     "check_joint_positions",
     "check_joint_batch",
     "fkine",
+    "fkine_poses",
     "fkine_tool",
     "fkine_batch",
     "fkine_batch_all",
@@ -136,18 +141,20 @@ def _readonly(arr: np.ndarray) -> np.ndarray:
 
 
 class _Kinematics:
-    """Constants derived once from a model, used by the FK functions (read-only arrays).
+    """Constants derived once from a model, used by the FK functions.
 
-    Single configuration (``fkine``): with ``x`` = (cos th_1, sin th_1, cos th_2, ...), the flattened
-    link matrices are ``x @ G + R`` (G block-diagonal, one 2x16 block per joint), i.e. one cos and
-    one sin call and two small matrix products build all n link matrices. (cos is not taken as
-    sin(th + pi/2): for large readings th + pi/2 rounds, and the frames would stop being rigid.)
+    Single configuration (``fkine``, ``fkine_poses``, ``fkine_tool``): for five or so joints,
+    plain float arithmetic beats numpy's per-call overhead, so ``links`` holds per joint the
+    Python floats (polarity, offset + theta, a, cos alpha, sin alpha, d) and ``base12`` the top
+    three rows of ``base``; :func:`_frame_rows` runs the chain on them.  (cos and sin are taken of
+    theta itself, not sin(theta + pi/2): for large readings theta + pi/2 rounds, and the frames
+    would stop being rigid.)
 
     Batch: A_i = Rz(th_i) . C_i with the constant C_i = Tz(d_i) Tx(a_i) Rx(alpha_i); the product by
     Rz acts on two columns only and the product by C_i is one matrix product per chunk.
     """
 
-    __slots__ = ("n", "shape", "pol", "off", "G", "R", "zeros", "base", "base_is_identity",
+    __slots__ = ("n", "shape", "pol", "off", "links", "base12", "zeros", "base",
                  "tool", "tool_is_identity", "CT", "CT_tool", "base_cols")
 
     def __init__(self, m: "DHModel"):
@@ -157,35 +164,11 @@ class _Kinematics:
         ca, sa = np.cos(m.alpha), np.sin(m.alpha)
         self.pol = _readonly(m.polarity)
         self.off = _readonly(m.offset + m.theta)
-        # A_i = cos(th) * P_i + sin(th) * S_i + R_i, with
-        #   A_i = [[c, -s ca,  s sa, a c],
-        #          [s,  c ca, -c sa, a s],
-        #          [0,    sa,    ca,   d],
-        #          [0,     0,     0,   1]]
-        P = np.zeros((n, 4, 4))
-        S = np.zeros((n, 4, 4))
-        R = np.zeros((n, 4, 4))
-        P[:, 0, 0] = 1.0
-        P[:, 0, 3] = m.a
-        P[:, 1, 1] = ca
-        P[:, 1, 2] = -sa
-        S[:, 0, 1] = -ca
-        S[:, 0, 2] = sa
-        S[:, 1, 0] = 1.0
-        S[:, 1, 3] = m.a
-        R[:, 2, 1] = sa
-        R[:, 2, 2] = ca
-        R[:, 2, 3] = m.d
-        R[:, 3, 3] = 1.0
-        G = np.zeros((2 * n, 16 * n))
-        for i in range(n):
-            G[2 * i, 16 * i:16 * i + 16] = P[i].ravel()
-            G[2 * i + 1, 16 * i:16 * i + 16] = S[i].ravel()
-        self.G = _readonly(G)
-        self.R = _readonly(R.reshape(-1))
+        self.links = tuple(zip(self.pol.tolist(), self.off.tolist(), m.a.tolist(), ca.tolist(),
+                               sa.tolist(), m.d.tolist()))
+        self.base12 = tuple(m.base[:3].ravel().tolist())
         self.zeros = _readonly(np.zeros(n))
         self.base = m.base
-        self.base_is_identity = bool(np.array_equal(m.base, np.eye(4)))
         self.tool = m.tool
         self.tool_is_identity = bool(np.array_equal(m.tool, np.eye(4)))
         # batch constants: C_i^T (the chunk state holds columns), and C_n . tool folded in
@@ -400,6 +383,62 @@ def joint_variables(model: DHModel, q: Any) -> np.ndarray:
 # --------------------------------------------------------------------------------------------
 # forward kinematics
 # --------------------------------------------------------------------------------------------
+def _joint_values(model: DHModel, q: Any):
+    """``q`` validated by :func:`check_joint_positions`, as n Python floats (a tuple or list).
+
+    A tuple or list of n finite floats (what a JointState message holds) is accepted as it is
+    without building an array; anything else goes through ``check_joint_positions``, which
+    converts it or raises its ValueError.
+    """
+    if type(q) in (tuple, list) and len(q) == model._kin.n:
+        for v in q:
+            if type(v) is not float or v - v != 0.0:    # v - v is NaN for NaN and +-inf
+                break
+        else:
+            return q
+    return check_joint_positions(model, q).tolist()
+
+
+def _frame_rows(k: _Kinematics, q) -> list:
+    """base -> frame i (i = 1..n) for n finite float readings: n 12-tuples (top three rows, row-major).
+
+    T_i = T_{i-1} . Rz(th_i) . Tz(d_i) . Tx(a_i) . Rx(alpha_i), applied column by column on the
+    columns X, Y, Z, P of T: Rz mixes X and Y, Tz and Tx move P along Z and the new X, Rx mixes
+    Y and Z.
+    """
+    r00, r01, r02, px, r10, r11, r12, py, r20, r21, r22, pz = k.base12
+    out = []
+    append = out.append
+    cos, sin = math.cos, math.sin
+    for (pol, off, a, ca, sa, d), qi in zip(k.links, q):
+        th = pol * qi + off
+        c = cos(th)
+        s = sin(th)
+        x0 = c * r00 + s * r01
+        x1 = c * r10 + s * r11
+        x2 = c * r20 + s * r21
+        y0 = c * r01 - s * r00
+        y1 = c * r11 - s * r10
+        y2 = c * r21 - s * r20
+        px += d * r02 + a * x0
+        py += d * r12 + a * x1
+        pz += d * r22 + a * x2
+        r01 = ca * y0 + sa * r02
+        r11 = ca * y1 + sa * r12
+        r21 = ca * y2 + sa * r22
+        r02 = ca * r02 - sa * y0
+        r12 = ca * r12 - sa * y1
+        r22 = ca * r22 - sa * y2
+        r00 = x0
+        r10 = x1
+        r20 = x2
+        append((r00, r01, r02, px, r10, r11, r12, py, r20, r21, r22, pz))
+    return out
+
+
+_BOTTOM = (0.0, 0.0, 0.0, 1.0)
+
+
 def fkine(model: DHModel, q: Any) -> np.ndarray:
     """Poses of all DH frames for one configuration.
 
@@ -412,34 +451,48 @@ def fkine(model: DHModel, q: Any) -> np.ndarray:
         ``tool`` is not included (see :func:`fkine_tool`).
     Raises:
         ValueError: invalid ``q`` (see :func:`check_joint_positions`).
-    All link matrices come from one trig call; the frames are one cumulative product.
+    One pass along the chain in float arithmetic (see :func:`fkine_poses` for the same frames
+    as positions and quaternions, :func:`fkine_batch_all` for many configurations).
     """
-    q = check_joint_positions(model, q)
     k = model._kin
-    n = k.n
-    th = q * k.pol
-    th += k.off
-    x = np.empty(2 * n)                 # (cos th_1, sin th_1, ..., cos th_n, sin th_n)
-    np.cos(th, out=x[0::2])
-    np.sin(th, out=x[1::2])
-    A = x.dot(k.G)
-    A += k.R
-    A = A.reshape(n, 4, 4)
-    out = np.empty((n, 4, 4))
-    if k.base_is_identity:
-        out[0] = A[0]
-    else:
-        k.base.dot(A[0], out=out[0])
-    for i in range(1, n):
-        out[i - 1].dot(A[i], out=out[i])
+    flat = []
+    extend = flat.extend
+    for row in _frame_rows(k, _joint_values(model, q)):
+        extend(row)
+        extend(_BOTTOM)
+    return np.fromiter(flat, np.float64, 16 * k.n).reshape(k.n, 4, 4)
+
+
+def fkine_poses(model: DHModel, q: Any) -> list:
+    """All DH frames for one configuration as positions and unit quaternions.
+
+    Args:
+        model: the DH model.
+        q:     n joint readings [rad], order of ``model.joint_names``.
+    Returns:
+        list of n tuples ``(x, y, z, qx, qy, qz, qw)`` of Python floats: the origin of DH frame i
+        in the base frame [m] and the rotation base -> frame i as a unit quaternion, canonical
+        (qw >= 0; see :func:`cw1.rotations.matrix_to_quat`).  The same frames as
+        :func:`fkine` (``tool`` not included), in the form tf and geometry_msgs use.
+    Raises:
+        ValueError: invalid ``q`` (see :func:`check_joint_positions`).
+    """
+    out = []
+    append = out.append
+    for r00, r01, r02, px, r10, r11, r12, py, r20, r21, r22, pz in _frame_rows(
+            model._kin, _joint_values(model, q)):
+        # rotation parts of products of rigid transforms: no orthonormality check needed
+        append((px, py, pz) + _m2q_1(r00, r01, r02, r10, r11, r12, r20, r21, r22))
     return out
 
 
 def fkine_tool(model: DHModel, q: Any) -> np.ndarray:
     """Tool pose for one configuration: base -> tool = fkine(model, q)[-1] . tool, shape (4, 4)."""
-    last = fkine(model, q)[-1]
-    if model._kin.tool_is_identity:
-        return last.copy()
+    k = model._kin
+    last = np.fromiter(_frame_rows(k, _joint_values(model, q))[-1] + _BOTTOM, np.float64,
+                       16).reshape(4, 4)
+    if k.tool_is_identity:
+        return last
     return last.dot(model.tool)
 
 

@@ -25,7 +25,7 @@ import PyKDL as kdl
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import benchlib as bl  # noqa: E402
 
-from cw1.dh import fkine, fkine_batch, fkine_batch_all, fkine_tool  # noqa: E402
+from cw1.dh import fkine, fkine_batch, fkine_batch_all, fkine_poses, fkine_tool  # noqa: E402
 from cw1.models import YOUBOT_5D  # noqa: E402
 
 SEED = 20240602
@@ -151,6 +151,7 @@ def part_single(model, min_time):
     Q = sample_configs(model, 64, rng)
     q = Q[0]
     ql = [float(v) for v in q]
+    qt = tuple(ql)          # what a sensor_msgs/JointState holds
     kfk = KdlFk(model)
     dh = seed_model_dict(model)
     base = np.array(model.base, dtype=float)
@@ -164,7 +165,9 @@ def part_single(model, min_time):
 
     rows = [
         ("cw1.dh.fkine (array q)", "all 5", lambda: fkine(model, q)),
-        ("cw1.dh.fkine (list q)", "all 5", lambda: fkine(model, ql)),
+        ("cw1.dh.fkine (tuple q, as in a JointState)", "all 5", lambda: fkine(model, qt)),
+        ("cw1.dh.fkine_poses (tuple q): positions + quaternions", "all 5",
+         lambda: fkine_poses(model, qt)),
         ("cw1.dh.fkine_tool", "tool only", lambda: fkine_tool(model, q)),
         ("PyKDL: fill + 5 x JntToCart + read out", "all 5", lambda: kfk.all_frames(ql)),
         ("PyKDL: fill + JntToCart + read out (anchor)", "last only", lambda: kfk.end_frame(ql, ee)),
@@ -184,7 +187,7 @@ def part_single(model, min_time):
                         f"cw1| = {err_kdl:.1e}, max |seed - cw1| = {err_seed:.1e}.  Speed-up of "
                         f"cw1.dh.fkine (all 5 frames) over PyKDL's end frame: "
                         f"{t_kdl / t_lib:.2f}x, over PyKDL's 5 frames: "
-                        f"{times[rows[3][0]] / t_lib:.2f}x, over the seed-style code: "
+                        f"{times[rows[4][0]] / t_lib:.2f}x, over the seed-style code: "
                         f"{times[rows[-2][0]] / t_lib:.1f}x (> 1 means cw1 is faster).")
     for label, frames, _ in rows:
         tab.add(label, frames, bl.us(times[label]), bl.ratio(times[label], t_lib))
@@ -192,7 +195,7 @@ def part_single(model, min_time):
     return {"us": {k: v * 1e6 for k, v in times.items()},
             "us_median": {k: r["median"] * 1e6 for k, r in timed.items()},
             "speedup_vs_pykdl_end": t_kdl / t_lib,
-            "speedup_vs_pykdl_all": times[rows[3][0]] / t_lib,
+            "speedup_vs_pykdl_all": times[rows[4][0]] / t_lib,
             "speedup_vs_seed": times[rows[-2][0]] / t_lib,
             "max_abs_diff_pykdl": err_kdl, "max_abs_diff_seed": err_seed}, tab
 

@@ -650,14 +650,16 @@ def part_stalls(seconds):
 
 # ------------------------------------------------------- callback breakdown
 
+FK_STEP = "  cw1.dh.fkine_poses: 5 frames as positions + quaternions"
+
+
 def part_breakdown(min_time):
     """The fkine node's per-message steps, timed in this process on real bytes."""
     import rospy
     from sensor_msgs.msg import JointState
     from tf2_msgs.msg import TFMessage
-    from cw1.dh import fkine
+    from cw1.dh import fkine_poses
     from cw1.models import YOUBOT_5D
-    from cw1.rotations import matrix_to_quat
     from cw1_ros.fkine import FkineBroadcaster
 
     msg = JointState()
@@ -671,8 +673,6 @@ def part_breakdown(min_time):
     raw = buf.getvalue()
     fb = FkineBroadcaster(YOUBOT_5D, clock=lambda: rospy.Time(1, 0))
     q = msg.position[:5]
-    frames = fkine(YOUBOT_5D, q)
-    mats = [tuple(f[:3, :3].ravel().tolist()) for f in frames]
     transforms, skip = fb.compute(msg)
     if skip is not None:
         raise RuntimeError(f"FkineBroadcaster skipped the test message: {skip}")
@@ -697,15 +697,13 @@ def part_breakdown(min_time):
     steps = {
         "deserialise JointState (genpy)": deser,
         "FkineBroadcaster.compute (all below)": compute,
-        "  cw1.dh.fkine, 5 frames": lambda: fkine(YOUBOT_5D, q),
-        "  matrix_to_quat x 5": lambda: [matrix_to_quat(m) for m in mats],
+        FK_STEP: lambda: fkine_poses(YOUBOT_5D, q),
         "TFMessage(...) + serialise (genpy)": lambda: ser(),
     }
     t = {k: v["min"] for k, v in bl.time_interleaved(steps, min_time=min_time).items()}
     if compute()[1] is not None:
         raise RuntimeError(f"FkineBroadcaster skipped the timed message: {compute()[1]}")
-    rest = t["FkineBroadcaster.compute (all below)"] - t["  cw1.dh.fkine, 5 frames"] \
-        - t["  matrix_to_quat x 5"]
+    rest = t["FkineBroadcaster.compute (all below)"] - t[FK_STEP]
     total = t["deserialise JointState (genpy)"] + t["FkineBroadcaster.compute (all below)"] \
         + t["TFMessage(...) + serialise (genpy)"]
     tab = bl.Table("Part 1b - the fkine node's per-message work, timed in-process (us)",
@@ -717,8 +715,7 @@ def part_breakdown(min_time):
                         f"node spends beyond these steps "
                         f"(compare Part 1's CPU per message) is rospy's transport: socket "
                         f"reads/writes, framing, thread hand-offs and the GIL.")
-    order = ["deserialise JointState (genpy)", "FkineBroadcaster.compute (all below)",
-             "  cw1.dh.fkine, 5 frames", "  matrix_to_quat x 5"]
+    order = ["deserialise JointState (genpy)", "FkineBroadcaster.compute (all below)", FK_STEP]
     for k in order:
         tab.add(k, bl.us(t[k]), f"{100 * t[k] / total:.0f} %")
     tab.add("  the rest of compute (names, stamp, filling 5 TransformStamped)", bl.us(rest),
@@ -754,8 +751,8 @@ CATEGORIES = (  # (label, test on (function, file)); innermost frame first, firs
      lambda f, p: f.endswith("deserialize") or f == "deserialize_messages"),
     ("serialise TFMessage (genpy)",
      lambda f, p: f.endswith(".serialize") or f == "serialize_message"),
-    ("cw1.dh.fkine (with its input check)", lambda f, p: p.endswith("cw1/dh.py")),
-    ("cw1.rotations.matrix_to_quat", lambda f, p: p.endswith("cw1/rotations.py")),
+    ("cw1.dh.fkine_poses (FK, quaternions, input check)",
+     lambda f, p: p.endswith("cw1/dh.py") or p.endswith("cw1/rotations.py")),
     ("writer thread: socket send", lambda f, p: f in ("QueuedConnection._run",
                                                       "TCPROSTransport.write_data")),
     ("publish: hand-off to the writer thread", lambda f, p: f == "QueuedConnection.write_data"),

@@ -12,6 +12,8 @@ Invalid input (zero, NaN or inf quaternion; a matrix of the wrong length, with
 non-finite entries, not orthonormal within 1e-6, or a reflection) is answered
 with a rospy.ServiceException naming the problem, and the node keeps serving.
 """
+import threading
+
 import rospy
 from geometry_msgs.msg import Quaternion
 from std_msgs.msg import Float64
@@ -39,19 +41,41 @@ def _quaternion(msg):
     return (msg.x, msg.y, msg.z, msg.w)
 
 
+class _Responses(threading.local):
+    """One response message per service and per connection thread, refilled for each request.
+
+    rospy runs each client connection in its own thread and serialises a handler's return
+    value in that thread before it reads the next request, so a response is never refilled
+    while it is being sent; building three Float64 and a response per call costs more than
+    the conversion itself.
+    """
+
+    def __init__(self):
+        self.zyx = quat2zyxResponse(Float64(), Float64(), Float64())
+        self.rodrigues = quat2rodriguesResponse(Float64(), Float64(), Float64())
+        self.quat = rotmat2quatResponse(Quaternion())
+
+
+_responses = _Responses()
+
+
 def handle_quat2zyx(req):
-    x, y, z = _convert(quat_to_zyx, _quaternion(req.q))
-    return quat2zyxResponse(Float64(x), Float64(y), Float64(z))
+    res = _responses.zyx
+    res.x.data, res.y.data, res.z.data = _convert(quat_to_zyx, _quaternion(req.q)).tolist()
+    return res
 
 
 def handle_quat2rodrigues(req):
-    x, y, z = _convert(quat_to_rotvec, _quaternion(req.q))
-    return quat2rodriguesResponse(Float64(x), Float64(y), Float64(z))
+    res = _responses.rodrigues
+    res.x.data, res.y.data, res.z.data = _convert(quat_to_rotvec, _quaternion(req.q)).tolist()
+    return res
 
 
 def handle_rotmat2quat(req):
-    x, y, z, w = _convert(matrix_to_quat, tuple(req.R.data))
-    return rotmat2quatResponse(Quaternion(x, y, z, w))
+    res = _responses.quat
+    q = res.q
+    q.x, q.y, q.z, q.w = _convert(matrix_to_quat, tuple(req.R.data)).tolist()
+    return res
 
 
 def main():

@@ -2,7 +2,7 @@
 
 The node subscribes to ``joint_states`` (sensor_msgs/JointState; a relative
 name, so remappable), picks the arm joints out by name, computes all DH frames
-with one :func:`cw1.dh.fkine` call and broadcasts ``<base_frame> ->
+with one :func:`cw1.dh.fkine_poses` call and broadcasts ``<base_frame> ->
 <frame_prefix>1 ... <frame_prefix>n`` (default ``base_link -> A1 ... A5``) in
 one ``tf2_ros.TransformBroadcaster.sendTransform`` call per message, stamped
 with the message's header stamp.  Every transform goes from the base frame
@@ -60,9 +60,8 @@ import tf2_ros
 from geometry_msgs.msg import TransformStamped
 from sensor_msgs.msg import JointState
 
-from cw1.dh import fkine, load_model
+from cw1.dh import fkine_poses, load_model
 from cw1.models import get_model
-from cw1.rotations import matrix_to_quat
 
 __all__ = ["Skip", "SKIP_KINDS", "EMPTY", "UNNAMED", "LENGTH", "DUPLICATE", "MISSING", "INVALID",
            "REPEATED", "NO_TIME", "FkineBroadcaster", "main"]
@@ -238,21 +237,16 @@ class FkineBroadcaster:
             return None, Skip(REPEATED, f"stamp {stamp.to_sec():.9f} s already broadcast "
                                         "(tf2 listeners ignore repeated stamps)")
         try:
-            frames = fkine(self.model, q)   # validates q (n finite numbers); (n, 4, 4), one pass
+            poses = fkine_poses(self.model, q)   # validates q (n finite numbers); one pass
         except ValueError as exc:
             return None, Skip(INVALID, str(exc))
         if last is not None and stamp < last:
             self.backward_jump = (last, stamp)
         self._last_stamp = stamp
-        # Row k of `flat`: the top three rows of frame k+1, row-major (R row 0, x, R row 1, y, ...).
-        # matrix_to_quat takes the nine rotation entries one matrix at a time: for five matrices
-        # its scalar path is several times faster than its batch path.
-        flat = frames[:, :3, :].reshape(self._n, 12).tolist()
-        for (header, p, r), (r00, r01, r02, px, r10, r11, r12, py, r20, r21, r22, pz) in zip(
-                self._slots, flat):
+        for (header, p, r), (px, py, pz, qx, qy, qz, qw) in zip(self._slots, poses):
             header.stamp = stamp
             p.x, p.y, p.z = px, py, pz
-            r.x, r.y, r.z, r.w = matrix_to_quat((r00, r01, r02, r10, r11, r12, r20, r21, r22)).tolist()
+            r.x, r.y, r.z, r.w = qx, qy, qz, qw
         return self._transforms, None
 
     # -- ROS side -------------------------------------------------------------------------------

@@ -245,6 +245,69 @@ def test_fkine_accepts_lists_tuples_and_integers():
     np.testing.assert_array_equal(dh.fkine(model, np.array([1, 0, -1, 2, 0], dtype=np.int32)), expected)
 
 
+def kdl_pose(f):
+    """A KDL frame as (x, y, z, qx, qy, qz, qw) with qw >= 0 (KDL's own quaternion extraction)."""
+    x, y, z, w = f.M.GetQuaternion()
+    sign = -1.0 if w < 0 else 1.0
+    return (f.p[0], f.p[1], f.p[2], sign * x, sign * y, sign * z, sign * w)
+
+
+@pytest.mark.parametrize("seed", [4, 5, 6])
+def test_fkine_poses_match_pykdl_on_random_models(seed):
+    rng = np.random.default_rng(seed)
+    model = random_model(rng, n=int(rng.integers(1, 9)))
+    arm = KdlArm(model)
+    first = 1 if arm.has_base else 0
+    for _ in range(50):
+        q = rng.uniform(-2 * math.pi, 2 * math.pi, model.n)
+        poses = dh.fkine_poses(model, tuple(q.tolist()))
+        assert len(poses) == model.n
+        jq = KDL.JntArray(model.n)
+        for i, (p, o, qi) in enumerate(zip(model.polarity, model.offset, q)):
+            jq[i] = float(p * qi + o)
+        for i, pose in enumerate(poses):
+            f = KDL.Frame()
+            assert arm.solver.JntToCart(jq, f, first + i + 1) >= 0
+            assert all(type(v) is float for v in pose)
+            expected = kdl_pose(f)
+            # quaternions near w = 0 may come out with either sign from the two methods
+            if abs(expected[6]) < 1e-9 and np.dot(pose[3:], expected[3:]) < 0:
+                expected = expected[:3] + tuple(-v for v in expected[3:])
+            np.testing.assert_allclose(pose, expected, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("model", [YOUBOT_5B, YOUBOT_5D], ids=["5b", "5d"])
+def test_fkine_poses_are_the_frames_of_fkine(model):
+    from cw1.rotations import quat_to_matrix
+    rng = np.random.default_rng(22)
+    for _ in range(100):
+        q = rng.uniform(-math.pi, math.pi, model.n)
+        T = dh.fkine(model, q)
+        poses = np.array(dh.fkine_poses(model, q))
+        np.testing.assert_allclose(poses[:, :3], T[:, :3, 3], rtol=0, atol=1e-15)
+        np.testing.assert_allclose(np.linalg.norm(poses[:, 3:], axis=1), 1.0, rtol=0, atol=1e-15)
+        assert (poses[:, 6] >= 0).all()
+        np.testing.assert_allclose(quat_to_matrix(poses[:, 3:]), T[:, :3, :3], rtol=0, atol=1e-14)
+
+
+def test_fkine_poses_of_huge_readings_are_unit_quaternions():
+    poses = dh.fkine_poses(YOUBOT_5B, (1e300, -1e300, 1.7e308, 0.0, 0.0))
+    q = np.array(poses)[:, 3:]
+    assert np.isfinite(q).all()
+    np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("q", [(1.0, 0.5, -1.0, 2.0, 0.25), [1.0, 0.5, -1.0, 2.0, 0.25],
+                               (1, 0.5, -1, 2, 0.25), (np.float64(1.0), 0.5, -1.0, 2.0, 0.25),
+                               np.array([1.0, 0.5, -1.0, 2.0, 0.25])])
+def test_every_input_form_gives_the_same_frames(q):
+    """Tuples/lists of floats take a shortcut past the array conversion; the answer is the same."""
+    reference = dh.fkine(YOUBOT_5D, np.array([1.0, 0.5, -1.0, 2.0, 0.25]))
+    np.testing.assert_array_equal(dh.fkine(YOUBOT_5D, q), reference)
+    np.testing.assert_array_equal(dh.fkine_tool(YOUBOT_5D, q), reference[-1])
+    np.testing.assert_array_equal(np.array(dh.fkine_poses(YOUBOT_5D, q))[:, :3], reference[:, :3, 3])
+
+
 # ------------------------------------------------------------------------------------------
 # batch
 # ------------------------------------------------------------------------------------------
@@ -309,6 +372,8 @@ def test_non_finite_q_is_rejected(bad, index):
         dh.fkine(YOUBOT_5D, q)
     with pytest.raises(ValueError, match=f"must be finite: {name}"):
         dh.fkine_tool(YOUBOT_5D, list(q))
+    with pytest.raises(ValueError, match=f"must be finite: {name} = "):
+        dh.fkine_poses(YOUBOT_5D, tuple(q.tolist()))      # a JointState's tuple of floats
     with pytest.raises(ValueError, match="must be finite"):
         dh.joint_variables(YOUBOT_5D, q)
 
