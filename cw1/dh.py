@@ -386,11 +386,14 @@ def joint_variables(model: DHModel, q: Any) -> np.ndarray:
 def _joint_values(model: DHModel, q: Any):
     """``q`` validated by :func:`check_joint_positions`, as n Python floats (a tuple or list).
 
-    A tuple or list of n finite floats (what a JointState message holds) is accepted as it is
-    without building an array; anything else goes through ``check_joint_positions``, which
-    converts it or raises its ValueError.
+    A tuple or list of n finite floats (what a JointState message holds) or a float64 array of
+    shape (n,) is checked here without numpy calls; anything else goes through
+    ``check_joint_positions``, which converts it or raises its ValueError.
     """
-    if type(q) in (tuple, list) and len(q) == model._kin.n:
+    n = model._kin.n
+    if type(q) is np.ndarray and q.dtype is _F64 and q.shape == model._kin.shape:
+        q = q.tolist()
+    if type(q) in (tuple, list) and len(q) == n:
         for v in q:
             if type(v) is not float or v - v != 0.0:    # v - v is NaN for NaN and +-inf
                 break

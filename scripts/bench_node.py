@@ -19,6 +19,9 @@ Part 1   the same /joint_states stream (arm_joint_1..5 + the two gripper joints,
          and CPU time of the node process per message (/proc/<pid>/stat utime +
          stime over the run).  robot_state_publisher puts arm_link_ee (a fixed
          joint) on /tf_static, so its last frame on /tf, arm_link_5, is counted.
+         The stream runs --rounds times (default 3) for the fkine node and
+         robot_state_publisher in turn; Part 1 gives the median of each figure,
+         Part 1a every round.
 Part 1b  where the time of the fkine node's callback goes: the callback's steps
          timed in this process on real serialised JointState bytes
          (deserialisation, FK, quaternions, message filling, serialisation).
@@ -31,7 +34,7 @@ Part 6   scaling: CPU per message, latency and fraction handled from 100 Hz to
 Runs never overlap (so the nodes do not compete for the cores).  One private
 ROS master on a free port; every process started here is stopped at the end.
 
-Usage:  python scripts/bench_node.py [--quick] [--no-profile]
+Usage:  python scripts/bench_node.py [--quick] [--no-profile] [--rounds N]
 Raw figures go to bench/bench_node.json.
 """
 import gc
@@ -464,53 +467,107 @@ class Budget:
         return best
 
 
-def run_all(bench, main_rate, main_dur, rates, scale_dur, profile=None, budget=None):
-    """Every stream, one node at a time: fkine (main, profile, rates), rsp (main, rates), seed."""
+def _report(kind, rate, duration, r):
+    print(f"  {kind} {rate:g} Hz x {duration:g} s: {100 * r['fraction']:.2f} % "
+          f"({r['handled']}/{r['sent']}), p99 {r['latency_s']['p99'] * 1e3:.2f} ms, "
+          f"{r['cpu_per_msg_s'] * 1e6:.0f} us CPU per message "
+          f"(other processes: {r['other_cpu_cores']:.2f} cores)", flush=True)
+
+
+def run_all(bench, main_rate, main_dur, rates, scale_dur, profile=None, budget=None, rounds=1):
+    """Every stream, one node at a time.
+
+    The main stream runs `rounds` times for the fkine node and robot_state_publisher in
+    turn (fkine, rsp, fkine, rsp, ...; a new node process each time), then once for the
+    seed-style node; the first fkine session also runs the profile and the scaling rates,
+    the first rsp session the scaling rates.  Returns ({kind: [main runs]}, scaling, profile).
+    """
     budget = budget or Budget(0, 0)
-    main, scaling, prof = {}, {"fkine": [], "rsp": []}, None
+    main = {"fkine": [], "rsp": [], "seed": []}
+    scaling, prof = {"fkine": [], "rsp": []}, None
     expected = Expected(int(round(main_rate * main_dur)))
-    for kind in ("fkine", "rsp", "seed"):
+    plan = [(kind, i) for i in range(rounds) for kind in ("fkine", "rsp")] + [("seed", 0)]
+    for kind, i in plan:
         session = Session(bench, kind)
         try:
-            r = main[kind] = budget.measure(session, main_rate, main_dur, expected)
-            print(f"  {kind} {main_rate:g} Hz x {main_dur:g} s: {r['handled']}/{r['sent']} "
-                  f"messages, p99 {r['latency_s']['p99'] * 1e3:.2f} ms, "
-                  f"{r['cpu_per_msg_s'] * 1e6:.0f} us CPU per message "
-                  f"(other processes: {r['other_cpu_cores']:.2f} cores)", flush=True)
-            if kind == "fkine" and profile is not None:
+            r = budget.measure(session, main_rate, main_dur, expected)
+            r["round"] = i + 1
+            main[kind].append(r)
+            _report(f"{kind} (round {i + 1})", main_rate, main_dur, r)
+            if i == 0 and kind == "fkine" and profile is not None:
                 prof = profile(session)
-            if kind in scaling:
+            if i == 0 and kind in scaling:
                 for rate in rates:
                     r = budget.measure(session, rate, scale_dur)
                     scaling[kind].append(r)
-                    print(f"  {kind} {rate:g} Hz x {scale_dur:g} s: {100 * r['fraction']:.2f} %, "
-                          f"p99 {r['latency_s']['p99'] * 1e3:.2f} ms, "
-                          f"{r['cpu_per_msg_s'] * 1e6:.0f} us/msg "
-                          f"(other processes: {r['other_cpu_cores']:.2f} cores)", flush=True)
+                    _report(kind, rate, scale_dur, r)
         finally:
             session.close()
     return main, scaling, prof
 
 
+def combine(runs):
+    """One figure set from several runs of a node: the median of each figure, counts summed."""
+    if len(runs) == 1:
+        return dict(runs[0], rounds=1)
+    med = lambda key: float(np.median([r[key] for r in runs]))  # noqa: E731
+    out = {"kind": runs[0]["kind"], "rate_hz": runs[0]["rate_hz"], "rounds": len(runs)}
+    for key in ("sent", "handled", "tf_messages", "frames_received", "cpu_s", "cpu_user_s",
+                "cpu_system_s", "wall_s", "schedule_resets", "close_sends",
+                "close_sends_handled"):
+        out[key] = sum(r[key] for r in runs)
+    for key in ("fraction", "cpu_per_msg_s", "cpu_fraction", "achieved_rate_hz",
+                "other_cpu_cores", "master_cpu_per_msg_s"):
+        out[key] = med(key)
+    out["max_position_error_m"] = max(r["max_position_error_m"] for r in runs)
+    out["latency_s"] = {k: float(np.median([r["latency_s"][k] for r in runs]))
+                        for k in runs[0]["latency_s"]}
+    return out
+
+
+def table_rounds(runs, rate, duration):
+    """Part 1a: each round of the main stream, fkine node and robot_state_publisher side by side."""
+    tab = bl.Table(f"Part 1a - the {len(runs['fkine'])} rounds of the {rate:g} Hz x "
+                   f"{duration:g} s stream",
+                   ["round", "node", "messages -> frames", "latency p99 (ms)",
+                    "p99 of all sent (ms)", "CPU per message (us)", "CPU / RSP's (this round)"],
+                   note="The fkine node and robot_state_publisher ran in turn, fkine first in "
+                        "each round, each in a new process with its own publisher; Part 1 "
+                        "shows the median of each figure over the rounds (message counts "
+                        "summed).")
+    for f, r in zip(runs["fkine"], runs["rsp"]):
+        for kind, x in (("fkine", f), ("rsp", r)):
+            p99_all = x["latency_s"]["p99_all_sent"]
+            tab.add(str(x["round"]), "fkine" if kind == "fkine" else "RSP",
+                    f"{100 * x['fraction']:.2f} %", bl.ms(x["latency_s"]["p99"]),
+                    "never (> 1 % dropped)" if p99_all == math.inf else bl.ms(p99_all),
+                    f"{x['cpu_per_msg_s'] * 1e6:.0f}",
+                    bl.ratio(x["cpu_per_msg_s"], r["cpu_per_msg_s"]))
+    tab.print()
+    return tab
+
+
 def table_main(results, rate, duration):
     rsp = results["rsp"]
-    tab = bl.Table(f"Part 1 - /joint_states at {rate:g} Hz for {duration:g} s -> tf",
+    rounds = results["fkine"].get("rounds", 1)
+    what = (f"median of {rounds} rounds" if rounds > 1 else "one round")
+    tab = bl.Table(f"Part 1 - /joint_states at {rate:g} Hz for {duration:g} s -> tf ({what})",
                    ["node", "messages -> frames", "latency median (ms)", "latency p99 (ms)",
                     "p99 of all sent (ms)",
                     "CPU per message (us)", "of which kernel", "CPU (% of a core)",
                     "CPU / RSP's", "ROS master CPU per message (us)",
                     "/tf messages per joint state"],
-                   note=f"Publisher: absolute-schedule loop restarted after stalls like ros::Rate, "
-                        f"stamps = send time; rate achieved: " +
+                   note="Publisher: absolute-schedule loop restarted after stalls like ros::Rate, "
+                        "stamps = send time; rate achieved: " +
                         ", ".join(f"{k} run {results[k]['achieved_rate_hz']:.0f} Hz"
                                   for k in ("rsp", "fkine", "seed")) +
                         ".  Latency = /tf receipt time in the listener - joint-state stamp, over "
                         "the messages turned into frames; 'p99 of all sent' counts a "
-                        f"dropped message as never delivered (a short queue turns the delay of a "
-                        f"stall into drops, which the plain percentiles do not show).  CPU = "
-                        f"utime + stime of the node process over the stream and its drain "
-                        f"(10 ms ticks); 'of which kernel' = stime share.  CPU used meanwhile "
-                        f"by other processes on the machine (cores): " +
+                        "dropped message as never delivered (a short queue turns the delay of a "
+                        "stall into drops, which the plain percentiles do not show).  CPU = "
+                        "utime + stime of the node process over the stream and its drain "
+                        "(10 ms ticks); 'of which kernel' = stime share.  CPU used meanwhile "
+                        "by other processes on the machine (cores): " +
                         ", ".join(f"{k} run {results[k]['other_cpu_cores']:.2f}"
                                   for k in ("rsp", "fkine", "seed")) +
                         f" (a run above {BUSY_CORES} is repeated while --retries and the time "
@@ -833,6 +890,9 @@ def table_profile(prof, rate):
 def main(argv=None):
     p = bl.parser(__doc__.splitlines()[0])
     p.add_argument("--no-profile", action="store_true", help="skip the py-spy profile (Part 1c)")
+    p.add_argument("--rounds", type=int, default=3,
+                   help="runs of the main stream per node, fkine and robot_state_publisher in "
+                        "turn (default: %(default)s; --quick: 1)")
     p.add_argument("--retries", type=int, default=1,
                    help="repeat a run disturbed by other processes (> %g cores) up to this many "
                         "times, 120 s of repeats in all (default: %%(default)s)" % BUSY_CORES)
@@ -876,13 +936,16 @@ def main(argv=None):
         profile = (lambda session: profile_session(session, pyspy, main_rate, 8.0)) \
             if pyspy else None
         budget = Budget(0 if args.quick else args.retries, 0 if args.quick else 120)
-        main_res, scale_res, prof = run_all(bench, main_rate, main_dur, rates, scale_dur,
-                                            profile, budget)
+        main_runs, scale_res, prof = run_all(bench, main_rate, main_dur, rates, scale_dur,
+                                             profile, budget, 1 if args.quick else args.rounds)
         rospy.signal_shutdown("benchmark done")
+    main_res = {kind: combine(runs) for kind, runs in main_runs.items()}
     payload["main"] = main_res
+    payload["main_rounds"] = main_runs
     tab_0.print()
     tables.append(tab_0)
     tables.append(table_main(main_res, main_rate, main_dur))
+    tables.append(table_rounds(main_runs, main_rate, main_dur))
     tables.append(tab_b)
     tab_b.print()
     payload["profile"] = prof

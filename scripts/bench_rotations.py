@@ -168,7 +168,7 @@ def part_batch(n, info):
         ref = sp(q)[:, ::-1] if what.startswith("Z") else sp(q)
         agree = max_err(lib(q), ref)
         tab = bl.Table(f"Part 4a - batch quaternion -> {what}, N = {n:,}",
-                       ["method", "quaternions/s", f"time for N (ms)", "vs scipy"],
+                       ["method", "quaternions/s", "time for N (ms)", "vs scipy"],
                        note=f"Best of 3 rounds in which the three ran in turn on the same "
                             f"random unit quaternions, each timed call right after an untimed "
                             f"one (memory already mapped).  max |cw1 - scipy| over the batch: "
