@@ -154,8 +154,8 @@ class _Kinematics:
     Rz acts on two columns only and the product by C_i is one matrix product per chunk.
     """
 
-    __slots__ = ("n", "shape", "pol", "off", "links", "base12", "zeros", "base",
-                 "tool", "tool_is_identity", "CT", "CT_tool", "base_cols")
+    __slots__ = ("n", "shape", "pol", "off", "links", "base12", "zeros", "tool_is_identity",
+                 "CT", "CT_tool", "base_cols")
 
     def __init__(self, m: "DHModel"):
         n = len(m.joint_names)
@@ -168,8 +168,6 @@ class _Kinematics:
                                sa.tolist(), m.d.tolist()))
         self.base12 = tuple(m.base[:3].ravel().tolist())
         self.zeros = _readonly(np.zeros(n))
-        self.base = m.base
-        self.tool = m.tool
         self.tool_is_identity = bool(np.array_equal(m.tool, np.eye(4)))
         # batch constants: C_i^T (the chunk state holds columns), and C_n . tool folded in
         C = np.zeros((n, 4, 4))
@@ -390,10 +388,10 @@ def _joint_values(model: DHModel, q: Any):
     shape (n,) is checked here without numpy calls; anything else goes through
     ``check_joint_positions``, which converts it or raises its ValueError.
     """
-    n = model._kin.n
-    if type(q) is np.ndarray and q.dtype is _F64 and q.shape == model._kin.shape:
+    k = model._kin
+    if type(q) is np.ndarray and q.dtype is _F64 and q.shape == k.shape:
         q = q.tolist()
-    if type(q) in (tuple, list) and len(q) == n:
+    if type(q) in (tuple, list) and len(q) == k.n:
         for v in q:
             if type(v) is not float or v - v != 0.0:    # v - v is NaN for NaN and +-inf
                 break

@@ -163,23 +163,24 @@ def part_single(model, min_time):
     err_seed = max(float(np.max(np.abs(np.array(seed_all_frames(dh, list(c), base))
                                        - fkine(model, c)))) for c in Q)
 
+    lib, kdl_end, kdl_all = ("cw1.dh.fkine (array q)", "PyKDL: fill + JntToCart + read out (anchor)",
+                             "PyKDL: fill + 5 x JntToCart + read out")
+    seed_all = "seed-style numpy, per-frame from scratch (baseline)"
     rows = [
-        ("cw1.dh.fkine (array q)", "all 5", lambda: fkine(model, q)),
+        (lib, "all 5", lambda: fkine(model, q)),
         ("cw1.dh.fkine (tuple q, as in a JointState)", "all 5", lambda: fkine(model, qt)),
         ("cw1.dh.fkine_poses (tuple q): positions + quaternions", "all 5",
          lambda: fkine_poses(model, qt)),
         ("cw1.dh.fkine_tool", "tool only", lambda: fkine_tool(model, q)),
-        ("PyKDL: fill + 5 x JntToCart + read out", "all 5", lambda: kfk.all_frames(ql)),
-        ("PyKDL: fill + JntToCart + read out (anchor)", "last only", lambda: kfk.end_frame(ql, ee)),
-        ("seed-style numpy, per-frame from scratch (baseline)", "all 5",
-         lambda: seed_all_frames(dh, ql, base)),
+        (kdl_all, "all 5", lambda: kfk.all_frames(ql)),
+        (kdl_end, "last only", lambda: kfk.end_frame(ql, ee)),
+        (seed_all, "all 5", lambda: seed_all_frames(dh, ql, base)),
         ("seed-style numpy, one chain product", "last only",
          lambda: seed_forward_kinematics(dh, ql, len(ql), base)),
     ]
     timed = bl.time_interleaved({label: fn for label, _, fn in rows}, min_time=min_time)
     times = {label: r["min"] for label, r in timed.items()}      # best of the rounds
-    t_lib = times["cw1.dh.fkine (array q)"]
-    t_kdl = times["PyKDL: fill + JntToCart + read out (anchor)"]
+    t_lib, t_kdl = times[lib], times[kdl_end]
     tab = bl.Table("Part 2 - FK of one configuration (youBot 5d DH model)",
                    ["method", "frames", "us per call", "time / cw1.dh.fkine"],
                    note=f"Best of 7 rounds in which every method ran in turn (the medians are "
@@ -187,16 +188,16 @@ def part_single(model, min_time):
                         f"cw1| = {err_kdl:.1e}, max |seed - cw1| = {err_seed:.1e}.  Speed-up of "
                         f"cw1.dh.fkine (all 5 frames) over PyKDL's end frame: "
                         f"{t_kdl / t_lib:.2f}x, over PyKDL's 5 frames: "
-                        f"{times[rows[4][0]] / t_lib:.2f}x, over the seed-style code: "
-                        f"{times[rows[-2][0]] / t_lib:.1f}x (> 1 means cw1 is faster).")
+                        f"{times[kdl_all] / t_lib:.2f}x, over the seed-style code: "
+                        f"{times[seed_all] / t_lib:.1f}x (> 1 means cw1 is faster).")
     for label, frames, _ in rows:
         tab.add(label, frames, bl.us(times[label]), bl.ratio(times[label], t_lib))
     tab.print()
     return {"us": {k: v * 1e6 for k, v in times.items()},
             "us_median": {k: r["median"] * 1e6 for k, r in timed.items()},
             "speedup_vs_pykdl_end": t_kdl / t_lib,
-            "speedup_vs_pykdl_all": times[rows[4][0]] / t_lib,
-            "speedup_vs_seed": times[rows[-2][0]] / t_lib,
+            "speedup_vs_pykdl_all": times[kdl_all] / t_lib,
+            "speedup_vs_seed": times[seed_all] / t_lib,
             "max_abs_diff_pykdl": err_kdl, "max_abs_diff_seed": err_seed}, tab
 
 

@@ -20,8 +20,8 @@ Part 1   the same /joint_states stream (arm_joint_1..5 + the two gripper joints,
          stime over the run).  robot_state_publisher puts arm_link_ee (a fixed
          joint) on /tf_static, so its last frame on /tf, arm_link_5, is counted.
          The stream runs --rounds times (default 3) for the fkine node and
-         robot_state_publisher in turn; Part 1 gives the median of each figure,
-         Part 1a every round.
+         robot_state_publisher in turn; Part 1 gives the median of each figure
+         (the messages turned into frames: over all rounds), Part 1a every round.
 Part 1b  where the time of the fkine node's callback goes: the callback's steps
          timed in this process on real serialised JointState bytes
          (deserialisation, FK, quaternions, message filling, serialisation).
@@ -507,7 +507,8 @@ def run_all(bench, main_rate, main_dur, rates, scale_dur, profile=None, budget=N
 
 
 def combine(runs):
-    """One figure set from several runs of a node: the median of each figure, counts summed."""
+    """One figure set from several runs of a node: counts summed (the fraction handled is
+    over all rounds' messages), every other figure the median of the rounds'."""
     if len(runs) == 1:
         return dict(runs[0], rounds=1)
     med = lambda key: float(np.median([r[key] for r in runs]))  # noqa: E731
@@ -516,8 +517,9 @@ def combine(runs):
                 "cpu_system_s", "wall_s", "schedule_resets", "close_sends",
                 "close_sends_handled"):
         out[key] = sum(r[key] for r in runs)
-    for key in ("fraction", "cpu_per_msg_s", "cpu_fraction", "achieved_rate_hz",
-                "other_cpu_cores", "master_cpu_per_msg_s"):
+    out["fraction"] = out["handled"] / out["sent"]
+    for key in ("cpu_per_msg_s", "cpu_fraction", "achieved_rate_hz", "other_cpu_cores",
+                "master_cpu_per_msg_s"):
         out[key] = med(key)
     out["max_position_error_m"] = max(r["max_position_error_m"] for r in runs)
     out["latency_s"] = {k: float(np.median([r["latency_s"][k] for r in runs]))
@@ -533,8 +535,8 @@ def table_rounds(runs, rate, duration):
                     "p99 of all sent (ms)", "CPU per message (us)", "CPU / RSP's (this round)"],
                    note="The fkine node and robot_state_publisher ran in turn, fkine first in "
                         "each round, each in a new process with its own publisher; Part 1 "
-                        "shows the median of each figure over the rounds (message counts "
-                        "summed).")
+                        "shows the median of each figure over the rounds, except the "
+                        "messages turned into frames: those are counted over all rounds.")
     for f, r in zip(runs["fkine"], runs["rsp"]):
         for kind, x in (("fkine", f), ("rsp", r)):
             p99_all = x["latency_s"]["p99_all_sent"]
