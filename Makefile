@@ -84,7 +84,7 @@ rostest:
 	  python scripts/test_summary.py $(WS)/build/test_results/cw1 && exit $$rc
 
 bench: setup
-	@. ./env.sh && for b in scripts/bench_*.py; do python $$b || exit 1; done
+	@. ./env.sh && for b in scripts/bench/bench_*.py; do python $$b || exit 1; done
 
 clean:
 	rm -rf $(WS) demo bench

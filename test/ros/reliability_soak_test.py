@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""rostest: the CI version of the soak test, ``scripts/soak.py --duration <~duration>`` (60 s).
+"""rostest: the CI version of the soak test, ``scripts/bench/soak.py --duration <~duration>`` (60 s).
 
 soak.py runs its own master, fkine node and rotation_converter (the rostest master is not used),
 loads them with 1 kHz joint states and 1,000 service calls per second, and exits non-zero when a
@@ -27,7 +27,7 @@ class SoakTest(unittest.TestCase):
     def test_soak(self):
         rospy.init_node("reliability_soak_test")
         duration = float(rospy.get_param("~duration"))
-        script = os.path.join(rospkg.RosPack().get_path(PKG), "scripts", "soak.py")
+        script = os.path.join(rospkg.RosPack().get_path(PKG), "scripts", "bench", "soak.py")
         with tempfile.TemporaryDirectory() as tmp:
             path = os.path.join(tmp, "soak.json")
             proc = subprocess.run([sys.executable, script, "--duration", str(duration), "--json", path],

@@ -1,4 +1,4 @@
-"""Smoke tests of the benchmark harness (scripts/bench_*.py).
+"""Smoke tests of the benchmark harness (scripts/bench/bench_*.py).
 
 Each benchmark runs once with --quick as a subprocess; the test checks that it
 exits 0, prints its tables (Markdown pipe tables headed "### <title>") with
@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-SCRIPTS = REPO / "scripts"
+SCRIPTS = REPO / "scripts" / "bench"
 
 
 def _ros_missing():

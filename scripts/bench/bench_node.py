@@ -34,7 +34,7 @@ Part 6   scaling: CPU per message, latency and fraction handled from 100 Hz to
 Runs never overlap (so the nodes do not compete for the cores).  One private
 ROS master on a free port; every process started here is stopped at the end.
 
-Usage:  python scripts/bench_node.py [--quick] [--no-profile] [--rounds N]
+Usage:  python scripts/bench/bench_node.py [--quick] [--no-profile] [--rounds N]
 Raw figures go to bench/bench_node.json.
 """
 import gc

@@ -11,7 +11,7 @@ Part 5b  4 concurrent client processes, each with its own persistent proxy:
 Each run starts its own ROS master on a free loopback port and stops every
 process it started when it ends.
 
-Usage:  python scripts/bench_services.py [--quick]
+Usage:  python scripts/bench/bench_services.py [--quick]
 Raw figures go to bench/bench_services.json.
 """
 import json

@@ -3,7 +3,7 @@
 
     soak.py [--duration 600] [--model 5b] [--rate 1000] [--calls 1000] [--json FILE]
 
-Run inside env.sh (``source env.sh; python scripts/soak.py``).  It starts a private ROS master on
+Run inside env.sh (``source env.sh; python scripts/bench/soak.py``).  It starts a private ROS master on
 a free loopback port, the fkine node (``cw1q<model>_node.py`` with ``~queue_size`` 1000) and
 rotation_converter (``cw1q4_node.py``), and three load processes of its own (separate
 interpreters, so that the load generators are not the bottleneck) for ``--duration`` seconds:

@@ -1,4 +1,4 @@
-"""Code shared by the cw1 benchmarks (scripts/bench_*.py).
+"""Code shared by the cw1 benchmarks (scripts/bench/bench_*.py).
 
 Timing, table printing, machine description, JSON output and the ROS process
 plumbing (a private master on a free port, child environments, clean-up of
@@ -23,7 +23,7 @@ import tempfile
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 BENCH_DIR = REPO / "bench"
 
 # Outside a sourced catkin environment, find the library and the ROS adapters in

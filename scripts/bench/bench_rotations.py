@@ -10,7 +10,7 @@ Part 4c  accuracy where the conversions are ill-conditioned (gimbal lock,
          rotation angle near 0 and pi): max entry error of the matrix rebuilt
          from the result against the matrix of the input, next to scipy.
 
-Usage:  python scripts/bench_rotations.py [--quick]
+Usage:  python scripts/bench/bench_rotations.py [--quick]
 Raw figures go to bench/bench_rotations.json.
 """
 import math

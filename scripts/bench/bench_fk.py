@@ -11,7 +11,7 @@ Part 3  a batch: end-effector (tool) poses of 100,000 configurations:
         cw1.dh.fkine_batch vs a PyKDL loop over the same configurations, with
         the peak memory of the call (tracemalloc).
 
-Usage:  python scripts/bench_fk.py [--quick]
+Usage:  python scripts/bench/bench_fk.py [--quick]
 Raw figures go to bench/bench_fk.json.
 """
 import math
