@@ -45,6 +45,7 @@ from typing import Any, Optional, Tuple, Union
 import numpy as np
 import yaml
 
+from cw1._text import plain
 from cw1.rotations import _m2q_1
 
 __all__ = [
@@ -89,7 +90,7 @@ def _float_array(key: str, value: Any) -> np.ndarray:
     try:
         arr = np.array(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"'{key}': expected numbers, got {value!r} ({exc})") from None
+        raise ValueError(f"'{key}': expected numbers, got {plain(value)} ({exc})") from None
     return arr
 
 
@@ -102,7 +103,7 @@ def _vector(key: str, value: Any, n: int, allow_inf: bool = False) -> np.ndarray
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
         rule = "NaN is not allowed" if allow_inf else "expected a finite number"
-        raise ValueError(f"'{key}': entry {i} is {arr[i]!r}; {rule}")
+        raise ValueError(f"'{key}': entry {i} is {plain(arr[i])}; {rule}")
     arr.setflags(write=False)
     return arr
 
@@ -265,11 +266,12 @@ class DHModel:
         bad = (pol != 1.0) & (pol != -1.0)
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
-            raise ValueError(f"'polarity': entry {i} is {pol[i]!r}; each polarity must be +1 or -1")
+            raise ValueError(f"'polarity': entry {i} is {plain(pol[i])}; each polarity must be +1 or -1")
         lo, up = values["lower"], values["upper"]
         if (lo > up).any():
             i = int(np.flatnonzero(lo > up)[0])
-            raise ValueError(f"'lower'/'upper': joint {names[i]!r} has lower {lo[i]!r} > upper {up[i]!r}")
+            raise ValueError(f"'lower'/'upper': joint {names[i]!r} has lower {plain(lo[i])} "
+                             f"> upper {plain(up[i])}")
         for key, val in values.items():
             object.__setattr__(self, key, val)
         object.__setattr__(self, "_kin", _Kinematics(self))
@@ -324,11 +326,11 @@ def _to_float_array(q: Any, what: str) -> np.ndarray:
     if type(q) is np.ndarray and q.dtype is _F64:
         return q
     if isinstance(q, (str, bytes)) or np.iscomplexobj(q):
-        raise ValueError(f"{what} must be real numbers, got {q!r:.80}")
+        raise ValueError(f"{what} must be real numbers, got {plain(q):.80}")
     try:
         return np.asarray(q, dtype=np.float64)
     except (TypeError, ValueError):
-        raise ValueError(f"{what} must be real numbers, got {q!r:.80}") from None
+        raise ValueError(f"{what} must be real numbers, got {plain(q):.80}") from None
 
 
 def check_joint_positions(model: DHModel, q: Any) -> np.ndarray:
@@ -350,7 +352,7 @@ def check_joint_positions(model: DHModel, q: Any) -> np.ndarray:
     # q . 0 is 0 for finite q and NaN as soon as one entry is NaN or +-inf (inf * 0 = NaN).
     if arr.dot(k.zeros) != 0.0:
         i = int(np.flatnonzero(~np.isfinite(arr))[0])
-        raise ValueError(f"joint positions must be finite: {model.joint_names[i]} = {arr[i]!r}")
+        raise ValueError(f"joint positions must be finite: {model.joint_names[i]} = {plain(arr[i])}")
     return arr
 
 
@@ -368,7 +370,7 @@ def check_joint_batch(model: DHModel, Q: Any) -> np.ndarray:
     if bad.any():
         r, c = (int(x[0]) for x in np.nonzero(bad))
         raise ValueError(f"joint position batch must be finite: row {r}, "
-                         f"{model.joint_names[c]} = {arr[r, c]!r}")
+                         f"{model.joint_names[c]} = {plain(arr[r, c])}")
     return arr
 
 
@@ -601,11 +603,11 @@ def model_from_dict(data: Any) -> DHModel:
         raise ValueError(f"DH model description has unknown key(s): {', '.join(repr(k) for k in unknown)}")
     names = data["joint_names"]
     if not isinstance(names, (list, tuple)):
-        raise ValueError(f"'joint_names': expected a list of names, got {names!r}")
+        raise ValueError(f"'joint_names': expected a list of names, got {plain(names)}")
     kwargs = {k: data[k] for k in _VECTOR_FIELDS}
     for k in _VECTOR_FIELDS:
         if not isinstance(kwargs[k], (list, tuple)):
-            raise ValueError(f"'{k}': expected a list of {len(names)} numbers, got {kwargs[k]!r}")
+            raise ValueError(f"'{k}': expected a list of {len(names)} numbers, got {plain(kwargs[k])}")
     return DHModel(name=data["name"], joint_names=tuple(names), source=data["source"],
                    base=data.get("base"), tool=data.get("tool"), **kwargs)
 

@@ -17,9 +17,11 @@ from __future__ import annotations
 import math
 from types import MappingProxyType
 
+import numpy as np
+
 from .dh import DHModel
 
-__all__ = ["JOINT_NAMES", "YOUBOT_5B", "YOUBOT_5D", "MODELS", "get_model"]
+__all__ = ["JOINT_NAMES", "YOUBOT_5B", "YOUBOT_5D", "MODELS", "get_model", "readings_5b"]
 
 _PI = math.pi
 
@@ -98,3 +100,36 @@ def get_model(name: str) -> DHModel:
                 return model
     known = ", ".join(list(MODELS) + [m.name for m in MODELS.values()])
     raise ValueError(f"unknown DH model {name!r}; known models: {known}")
+
+
+def readings_5b(q_5d, lower_5d=YOUBOT_5D.lower, upper_5d=YOUBOT_5D.upper):
+    """Readings of the simplified arm (YOUBOT_5B) that give its frames the orientations of YOUBOT_5D's.
+
+    q_5d: URDF readings of arm_joint_1..5 (JOINT_NAMES order) [rad], one reading (5,) or a batch
+    (..., 5); any array-like (a tuple, a list).  lower_5d, upper_5d: (5,) limits of those readings
+    [rad] (default the URDF limits of YOUBOT_5D); they only choose the whole turn added to each joint.
+
+    Returns ``(q_5b, scale)``: q_5b (same shape as q_5d) [rad], the DH joint variables YOUBOT_5D
+    gives for q_5d minus YOUBOT_5B's constant theta (and offset, divided by its polarity),
+    ``q_5b = (theta_5d(q_5d) - offset_5b - theta_5b) / polarity_5b``, each joint shifted by the whole
+    turn that puts the middle of its range (``lower_5d .. upper_5d`` mapped) in [-pi, pi); and
+    scale (5,) = d q_5b / d q_5d (+1 or -1 per joint; multiply joint velocities by it).
+    For these readings every 5b frame A1..A5 has the orientation of the 5d frame A1..A5; the
+    origins differ only by the two models' link lengths.  q_5d is not checked against the limits
+    (a reading outside them maps all the same).  ValueError if q_5d's last axis is not 5 long or the
+    limits are not 5 finite numbers each.
+    """
+    def convert(q):
+        theta = YOUBOT_5D.polarity * q + YOUBOT_5D.offset + YOUBOT_5D.theta
+        return (theta - YOUBOT_5B.offset - YOUBOT_5B.theta) / YOUBOT_5B.polarity
+
+    q = np.asarray(q_5d, dtype=float)
+    if q.ndim == 0 or q.shape[-1] != len(JOINT_NAMES):
+        raise ValueError(f"q_5d: expected shape (5,) or (..., 5), got {q.shape}")
+    lo, up = np.asarray(lower_5d, dtype=float), np.asarray(upper_5d, dtype=float)
+    if lo.shape != (len(JOINT_NAMES),) or up.shape != lo.shape or not np.isfinite([lo, up]).all():
+        raise ValueError("lower_5d/upper_5d: expected 5 finite limits each [rad]")
+    mid = 0.5 * (convert(lo) + convert(up))
+    turns = np.floor((mid + _PI) / (2.0 * _PI))
+    scale = YOUBOT_5D.polarity / YOUBOT_5B.polarity
+    return convert(q) - 2.0 * _PI * turns, scale

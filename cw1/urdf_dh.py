@@ -65,6 +65,7 @@ from typing import Optional, Sequence, Tuple
 import numpy as np
 
 from cw1 import dh
+from cw1._text import plain
 
 DEFAULT_TOL = 1e-9
 DEFAULT_BOUND = 1e-9
@@ -535,7 +536,7 @@ def derive(urdf_or_path, base: str, tip: str, tol: float = DEFAULT_TOL, name: Op
     frame conventions). ``urdf_or_path``: see :func:`load_urdf`, or a :class:`UrdfChain` (then
     ``base`` and ``tip`` are taken from it). Raises ValueError like :func:`chain_from_urdf`."""
     if not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
-        raise ValueError("tol must be a positive finite number, got %r" % (tol,))
+        raise ValueError("tol must be a positive finite number, got %s" % plain(tol))
     chain = urdf_or_path if isinstance(urdf_or_path, UrdfChain) else chain_from_urdf(urdf_or_path, base, tip)
     base, tip = chain.base, chain.tip
     n = chain.n
@@ -643,7 +644,7 @@ def sample_configurations(chain: UrdfChain, samples: int = DEFAULT_SAMPLES, seed
     """(samples + 3, n) readings: q = 0, the lower limits, the upper limits, then ``samples``
     seeded uniform draws within the limits (joints without finite limits: [-pi, pi])."""
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 0:
-        raise ValueError("samples must be a non-negative integer, got %r" % (samples,))
+        raise ValueError("samples must be a non-negative integer, got %s" % plain(samples))
     lo, hi = chain.lower.copy(), chain.upper.copy()
     lo[~np.isfinite(lo)] = _UNLIMITED_RANGE[0]
     hi[~np.isfinite(hi)] = _UNLIMITED_RANGE[1]
@@ -667,12 +668,12 @@ def verify(model: dh.DHModel, chain: UrdfChain, samples: int = DEFAULT_SAMPLES, 
 
     Configurations: :func:`sample_configurations`. Checks, in chain order: for k = 0..n-1 the
     z line of DH frame k (``cw1.dh.fkine``; frame 0 = ``base``) against joint k+1's axis line
-    (direction polarity * axis) — these hold for any valid DH frame choice; then the tool pose
+    (direction polarity * axis) - these hold for any valid DH frame choice; then the tool pose
     (``fkine(...)[-1] @ tool``) against the tip link pose. ``first_bad`` is the first check
     whose worst error exceeds ``bound``: check 0 implicates the base transform, check k the DH
     row of joint k (frame k = frame k-1 . A_k), check n joint n's row or the tool transform."""
     if not (isinstance(bound, (int, float)) and bound > 0):
-        raise ValueError("bound must be a positive number, got %r" % (bound,))
+        raise ValueError("bound must be a positive number, got %s" % plain(bound))
     if tuple(model.joint_names) != chain.joint_names:
         raise ValueError("model joints %s do not match the chain joints %s"
                          % (list(model.joint_names), list(chain.joint_names)))

@@ -28,13 +28,17 @@ Model 5b (default: data/youbot_5b.bag)
     constant theta offsets, ``q_5b = (theta_5d(q) - offset_5b - theta_5b) / polarity_5b``, each
     joint shifted by a whole turn so that the middle of its range lies in [-pi, pi).  Then every
     5b frame Ai has the orientation of the 5d frame Ai; the origins differ only by the two models'
-    link lengths.  The finger readings are copied.
+    link lengths (the mapping is ``cw1.models.readings_5b``).  The finger readings are copied.
     ``/youbot/joint_states``: the URDF readings, for robot_state_publisher (cw1q5b.launch remaps it).
 
 Determinism
     Header stamps start at EPOCH_NS (no wall clock), the bag record time of each message is its
     header stamp, records are written in (time, topic) order, header.seq counts from 0 per
-    topic, and the chunks are bz2-compressed: the same arguments always give the same bytes.
+    topic, and the chunks are bz2-compressed: on one platform the same arguments always give the
+    same bytes.  The cosines and sines come from NumPy and the C library, whose last bits differ
+    between releases (Debian 12 against Debian 13: positions and velocities differ by at most
+    2e-15), so elsewhere the same messages are written with numbers equal to about 1e-15: the
+    committed bags are checked against this script message by message within 1e-12.
 """
 import argparse
 import math
@@ -141,31 +145,13 @@ def urdf_motion(limits):
     return pos, vel
 
 
-def readings_5b(q_5d, lower_5d, upper_5d):
-    """Readings of the simplified arm (model 5b) for URDF readings of the arm (model 5d).
-
-    q_5d: (..., 5) URDF readings of arm_joint_1..5 [rad]; lower_5d, upper_5d: their limits.
-    Returns (q_5b (..., 5), scale (5,)): q_5b = theta_5d(q) - offset_5b - theta_5b (divided by
-    the 5b polarity), each joint shifted by the whole turn that puts the middle of its range in
-    [-pi, pi); ``scale`` is d q_5b / d q_5d (to convert velocities).
-    """
-    from cw1.models import YOUBOT_5B, YOUBOT_5D
-
-    def convert(q):
-        theta = YOUBOT_5D.polarity * q + YOUBOT_5D.offset + YOUBOT_5D.theta
-        return (theta - YOUBOT_5B.offset - YOUBOT_5B.theta) / YOUBOT_5B.polarity
-
-    mid = 0.5 * (convert(np.asarray(lower_5d, float)) + convert(np.asarray(upper_5d, float)))
-    turns = np.floor((mid + math.pi) / (2.0 * math.pi))
-    scale = YOUBOT_5D.polarity / YOUBOT_5B.polarity
-    return convert(np.asarray(q_5d, float)) - 2.0 * math.pi * turns, scale
-
-
 def motion(model, limits):
     """The records of one bag: a list of (topic, stamp_ns, names, positions, velocities).
 
     In (stamp, topic) order; names is a tuple, positions and velocities are (7,) float arrays.
     """
+    from cw1.models import readings_5b
+
     check_model_name(model)
     pos, vel = urdf_motion(limits)
     stamps = sample_stamps_ns()

@@ -9,6 +9,7 @@ wall-clock seconds from time.perf_counter unless a name says otherwise.
 """
 import argparse
 import atexit
+import datetime
 import importlib.util
 import json
 import os
@@ -26,6 +27,10 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[2]
 BENCH_DIR = REPO / "bench"
 
+# The caller's ROS settings that would take a benchmark's nodes off its private loopback master
+# (ROS_IPV6 makes rospy bind ::1, ROS_NAMESPACE moves every relative name).
+CALLER_ROS_VARS = ("ROS_HOSTNAME", "ROS_IPV6", "ROS_NAMESPACE")
+
 # Outside a sourced catkin environment, find the library and the ROS adapters in
 # the source tree (appended, so a catkin devel space, which also carries cw1.srv,
 # keeps precedence).
@@ -35,6 +40,15 @@ for _pkg, _where in (("cw1", REPO), ("cw1_ros", REPO / "src")):
 
 
 # ----------------------------------------------------------------- arguments
+
+def ros_executable(package, name):
+    """The path of a ROS package's program `name` (catkin_find --libexec); SystemExit if absent."""
+    out = subprocess.run(["catkin_find", "--first-only", "--libexec", package, name],
+                         capture_output=True, text=True).stdout.strip()
+    if not out or not os.access(out, os.X_OK):
+        raise SystemExit(f"{name} of {package} not found (catkin_find --libexec {package} {name})")
+    return out
+
 
 def parser(description):
     """An ArgumentParser with the options every benchmark takes."""
@@ -48,6 +62,18 @@ def parser(description):
 
 # ------------------------------------------------------------------- machine
 
+def _os_release():
+    """PRETTY_NAME of /etc/os-release ("Debian GNU/Linux 12 (bookworm)"), or "unknown"."""
+    try:
+        with open("/etc/os-release") as fh:
+            for line in fh:
+                if line.startswith("PRETTY_NAME="):
+                    return line.split("=", 1)[1].strip().strip('"')
+    except OSError:
+        pass
+    return "unknown"
+
+
 def machine_info():
     """Cores, CPU model, OS and the versions of Python and the numeric libraries."""
     cpu = platform.processor() or "unknown"
@@ -60,6 +86,8 @@ def machine_info():
     except OSError:
         pass
     info = {
+        "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+        "os": _os_release(),
         "cores": os.cpu_count(),
         "cpu": cpu,
         "kernel": platform.release(),
@@ -197,7 +225,7 @@ def ratio(value, anchor, digits=2):
 # -------------------------------------------------------------------- tables
 
 class Table:
-    """A titled table, printed as a Markdown pipe table (pastes into the README)."""
+    """A titled table, printed as a Markdown pipe table (rendered into docs/performance.md by make docs)."""
 
     def __init__(self, title, columns, note=None):
         self.title = title
@@ -387,7 +415,8 @@ class RosMaster:
         self.env = dict(os.environ)
         self.env.update(ROS_MASTER_URI=self.uri, ROS_IP="127.0.0.1", ROS_HOME=self.home,
                         ROS_LOG_DIR=os.path.join(self.home, "log"))
-        self.env.pop("ROS_HOSTNAME", None)
+        for key in CALLER_ROS_VARS:
+            self.env.pop(key, None)
         self.timeout = timeout
         self.proc = None
         self.child_pids = []
@@ -425,7 +454,8 @@ class RosMaster:
         """Make this process use the master (call before rospy.init_node)."""
         for key in ("ROS_MASTER_URI", "ROS_IP", "ROS_HOME", "ROS_LOG_DIR"):
             os.environ[key] = self.env[key]
-        os.environ.pop("ROS_HOSTNAME", None)
+        for key in CALLER_ROS_VARS:
+            os.environ.pop(key, None)
 
     def master(self):
         import rosgraph

@@ -496,7 +496,8 @@ def run(args):
     port = free_port()
     uri = f"http://127.0.0.1:{port}"
     env = dict(os.environ, ROS_MASTER_URI=uri, ROS_IP="127.0.0.1")
-    env.pop("ROS_HOSTNAME", None)
+    for key in ("ROS_HOSTNAME", "ROS_IPV6", "ROS_NAMESPACE"):   # keep the nodes on this master
+        env.pop(key, None)
     log_dir = os.environ.get("ROS_LOG_DIR") or os.path.join(os.path.expanduser("~"), ".ros", "log")
     os.makedirs(log_dir, exist_ok=True)
     log_path = os.path.join(log_dir, f"soak-{port}.log")

@@ -18,7 +18,7 @@ SERVICES = {"quat2zyx": quat2zyx, "quat2rodrigues": quat2rodrigues, "rotmat2quat
 
 
 def zyx_matrix(x, y, z):
-    """R = Rz(z)·Ry(y)·Rx(x), built from scipy's elementary rotations."""
+    """R = Rz(z) Ry(y) Rx(x), built from scipy's elementary rotations."""
     return (Rotation.from_euler("z", z) * Rotation.from_euler("y", y)
             * Rotation.from_euler("x", x)).as_matrix()
 
@@ -132,11 +132,12 @@ class RotationServicesTest(unittest.TestCase):
         self.assertAlmostEqual(w, 1.0, places=7)
 
     def test_rosservice_command_line(self):
-        """The service answers the rosservice tool: 90° about z -> z = pi/2."""
+        """The service answers the rosservice tool: 90 deg about z -> z = pi/2."""
         out = subprocess.run(
-            ["rosservice", "call", "/quat2zyx",
+            ["rosservice", "call", rospy.resolve_name("quat2zyx"),
              "{q: {x: 0.0, y: 0.0, z: 0.7071067811865476, w: 0.7071067811865476}}"],
-            capture_output=True, text=True, timeout=60, check=True).stdout
+            capture_output=True, text=True, encoding="utf-8", errors="replace", timeout=60,
+            check=True).stdout
         # rosservice prints the response as YAML: {x: {data: ...}, y: ..., z: ...}
         values = {key: field["data"] for key, field in yaml.safe_load(out).items()}
         self.assertEqual(set(values), {"x", "y", "z"}, out)

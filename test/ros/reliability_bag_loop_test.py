@@ -27,7 +27,7 @@ from tf2_msgs.msg import TFMessage
 from support import wait_until, node_pid, transform_is_finite
 
 PKG = "cw1"
-NODE = "/fkine_5b"
+NODE = "fkine_5b"                 # in this test's namespace (the launch's)
 
 
 class BagLoopTest(unittest.TestCase):
@@ -55,7 +55,7 @@ class BagLoopTest(unittest.TestCase):
 
     @classmethod
     def on_log(cls, msg):
-        if msg.name == NODE:
+        if msg.name == rospy.resolve_name(NODE):
             with cls.lock:
                 cls.logs.append(msg)
 

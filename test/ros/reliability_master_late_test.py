@@ -29,7 +29,7 @@ from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
 
 from cw1.models import MODELS
-from support import wait_until
+from support import child_env, wait_until
 
 PKG = "cw1"
 NODE = "/fkine_5b"
@@ -81,7 +81,7 @@ class MasterLateTest(unittest.TestCase):
 
     def start(self, argv, env):
         p = subprocess.Popen(argv, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                             text=True, start_new_session=True)
+                             text=True, encoding="utf-8", errors="replace", start_new_session=True)
         self.procs.append(p)
         out = Output(p.stdout)
         out.start()
@@ -91,8 +91,9 @@ class MasterLateTest(unittest.TestCase):
         model = MODELS["5b"]
         port = free_port()
         uri = f"http://127.0.0.1:{port}"
-        env = dict(os.environ, ROS_MASTER_URI=uri, ROS_IP="127.0.0.1")
-        env.pop("ROS_HOSTNAME", None)
+        # the node's output is read through a pipe: child_env makes it unbuffered and keeps the
+        # caller's logging settings from hiding the line
+        env = child_env(ROS_MASTER_URI=uri)
         program = roslib.packages.find_node(PKG, "cw1q5b_node.py")[0]
 
         # 1. the node first: it must wait for the master, not exit
@@ -104,7 +105,9 @@ class MasterLateTest(unittest.TestCase):
         # 2. the master, then this test joins it
         t_master = time.monotonic()
         master_proc, master_out = self.start(["rosmaster", "--core", "-p", str(port)], env)
-        os.environ["ROS_MASTER_URI"] = uri
+        for key in ("ROS_HOSTNAME", "ROS_IPV6"):        # this test's own node: as the child
+            os.environ.pop(key, None)
+        os.environ.update(ROS_MASTER_URI=uri, ROS_IP="127.0.0.1")
         master = rosgraph.Master("/reliability_master_late_test", master_uri=uri)
 
         def registered():
@@ -124,7 +127,7 @@ class MasterLateTest(unittest.TestCase):
             with lock:
                 received.append(msg)
         tf_sub = rospy.Subscriber("/tf", TFMessage, on_tf, queue_size=None)
-        pub = rospy.Publisher("joint_states", JointState, queue_size=100)
+        pub = rospy.Publisher("/joint_states", JointState, queue_size=100)
         wait_until(lambda: pub.get_num_connections() >= 1, 60, "the node to subscribe")
         node_uri = master.lookupNode(NODE)
         wait_until(lambda: any(c.endpoint_id == node_uri for c in list(tf_sub.impl.connections)),

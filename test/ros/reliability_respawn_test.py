@@ -25,7 +25,7 @@ from tf2_msgs.msg import TFMessage
 from support import wait_until, node_pid, transform_is_finite
 
 PKG = "cw1"
-NODE = "/fkine_5d"
+NODE = "fkine_5d"                 # in this test's namespace (the launch's)
 FRAMES = ("A1", "A2", "A3", "A4", "A5")
 # DH frame -> URDF link with the same origin (and, for A5, the same axes)
 SAME_ORIGIN = {"A1": "arm_link_2", "A2": "arm_link_3", "A3": "arm_link_4", "A5": "arm_link_ee"}

@@ -39,7 +39,7 @@ from std_msgs.msg import Float64MultiArray
 from cw1.srv import quat2rodrigues, quat2zyx, rotmat2quat
 
 PKG = "cw1"
-NODE = "/rotation_converter"
+NODE = "rotation_converter"      # in this test's namespace (the launch's)
 SERVICES = {"quat2zyx": quat2zyx, "quat2rodrigues": quat2rodrigues, "rotmat2quat": rotmat2quat}
 TINY = 5e-324                     # 2**-1074, the smallest subnormal
 TWO_537 = 2.0 ** 537              # TINY * TWO_537 * TWO_537 == 1.0 exactly
@@ -47,7 +47,7 @@ REJECTED = "service cannot process request: "
 
 
 def node_pid(name):
-    uri = rosgraph.Master(rospy.get_name()).lookupNode(name)
+    uri = rosgraph.Master(rospy.get_name()).lookupNode(rospy.resolve_name(name))
     code, _, pid = xmlrpc.client.ServerProxy(uri).getPid(rospy.get_name())
     if code != 1:
         raise RuntimeError(f"getPid of {name} failed")

@@ -7,7 +7,8 @@ node died, an error occurred or a node's RSS grew by 5 MB or more.  This test ch
 status and the report: both loads ran (at least half their target rate), every valid joint state
 was handled (but for the few, at most 1e-4 of them, that bounded ROS queues may drop when the
 machine stalls), every call was answered or rejected correctly, and the RSS figures are present
-and under the limit.  The report is printed.
+and under the limit.  The report is printed.  soak.py runs in support.child_env: the caller's
+ROS_IPV6, ROS_HOSTNAME, ROS_NAMESPACE or logging settings do not reach its nodes.
 """
 import json
 import os
@@ -20,6 +21,8 @@ import rospkg
 import rospy
 import rostest
 
+from support import child_env
+
 PKG = "cw1"
 
 
@@ -31,7 +34,8 @@ class SoakTest(unittest.TestCase):
         with tempfile.TemporaryDirectory() as tmp:
             path = os.path.join(tmp, "soak.json")
             proc = subprocess.run([sys.executable, script, "--duration", str(duration), "--json", path],
-                                  capture_output=True, text=True, timeout=duration + 240)
+                                  env=child_env(), capture_output=True, text=True, encoding="utf-8",
+                                  errors="replace", timeout=duration + 240)
             print(proc.stdout, proc.stderr[-3000:], file=sys.stderr)
             self.assertTrue(os.path.exists(path), f"no report; exit status {proc.returncode}")
             with open(path) as f:

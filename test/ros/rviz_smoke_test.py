@@ -4,12 +4,15 @@
 The .test file runs the launch file without rviz (robot_description, robot_state_publisher, the
 fkine node and the bag).  This test starts its own Xvfb (a free display number, chosen by Xvfb)
 and rviz on it with ~config (software OpenGL), waits until rviz subscribes to /tf, then watches
-it for ~watch seconds: rviz must stay alive and log no ``[ERROR]`` or ``[FATAL]`` line.  At the
-end the screen must show the robot model (pixels of its orange links).
+it for ~watch seconds: rviz must stay alive and log no ``[ERROR]`` or ``[FATAL]`` line.  rviz gets
+rosconsole's default line format (support.child_env), whatever the caller's ROSCONSOLE_FORMAT,
+and its log must hold its severity-marked "rviz version" line, so the markers are really there
+to be found.  At the end the screen must show the robot model (pixels of its orange links).
 
 Private parameters: ~config (path of the .rviz file), ~watch (s, 10), ~startup_timeout (s, 60).
 """
 import os
+import re
 import select
 import shutil
 import subprocess
@@ -23,9 +26,12 @@ import roslib.packages
 import rospy
 import rostest
 
+from support import child_env
+
 PKG = "cw1"
 NODE = "rviz_smoke"
 BAD = ("[ERROR]", "[FATAL]")
+INFO_LINE = re.compile(r"\[ INFO\] \[[0-9.]+\]: rviz version ")
 
 
 def start_xvfb(log):
@@ -87,7 +93,7 @@ class RvizSmokeTest(unittest.TestCase):
 
     def rviz_subscribes_tf(self):
         _, subscribers, _ = rosgraph.Master("/rviz_smoke_test").getSystemState()
-        return any(topic == "/tf" and f"/{NODE}" in nodes for topic, nodes in subscribers)
+        return any(topic == "/tf" and rospy.resolve_name(NODE) in nodes for topic, nodes in subscribers)
 
     def assert_healthy(self, when):
         self.assertIsNone(self.rviz.poll(), f"rviz exited ({self.rviz.returncode}) {when}:\n{self.log_text()[-3000:]}")
@@ -103,7 +109,14 @@ class RvizSmokeTest(unittest.TestCase):
         type(self).xvfb, display = start_xvfb(xlog)
         runtime = Path(self.tmp) / "runtime"
         runtime.mkdir(mode=0o700)
-        env = dict(os.environ, DISPLAY=display, LIBGL_ALWAYS_SOFTWARE="1", XDG_RUNTIME_DIR=str(runtime))
+        # the log is judged by its severity markers: the format is set here, not taken from the
+        # caller (a ROSCONSOLE_FORMAT without ${severity} would make the check vacuous)
+        # rviz joins the launch's namespace (where robot_description is), as a node of it would
+        env = child_env(DISPLAY=display, LIBGL_ALWAYS_SOFTWARE="1", XDG_RUNTIME_DIR=str(runtime),
+                        QT_QPA_PLATFORM="xcb", ROS_NAMESPACE=rospy.get_namespace())
+        for key in ("WAYLAND_DISPLAY", "XAUTHORITY", "QT_QPA_PLATFORMTHEME", "QT_SCALE_FACTOR",
+                    "QT_PLUGIN_PATH"):
+            env.pop(key, None)
         log = open(self.log_path, "wb")
         self.addCleanup(log.close)
         type(self).rviz = subprocess.Popen([found[0], "-d", self.config, f"__name:={NODE}"], env=env,
@@ -119,6 +132,9 @@ class RvizSmokeTest(unittest.TestCase):
             self.assert_healthy("while running")
             time.sleep(0.2)
         self.assert_healthy("at the end")
+        # the markers are there to be found: rviz's own startup line carries its severity
+        self.assertTrue(any(INFO_LINE.search(line) for line in self.log_text().splitlines()),
+                        f"no '[ INFO] ...: rviz version' line in the rviz log:\n{self.log_text()[-3000:]}")
         # the robot model is drawn: its orange links (material "Orange", 1.0 0.42 0.0) on screen
         from PIL import ImageGrab
         image = ImageGrab.grab(xdisplay=display).convert("RGB")

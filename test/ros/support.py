@@ -2,12 +2,16 @@
 
 handshake: a ROS 1 connection is counted on the subscriber's side a moment before the
 publisher adds it, so a message sent as soon as get_num_connections() says
-"connected" can still be dropped — for /joint_states into a node, and again for
+"connected" can still be dropped - for /joint_states into a node, and again for
 the node's /tf out to the test. `handshake` therefore sends probe messages, each
 with a fresh stamp, until one of them has come all the way back; only then does
 a test start sending the messages it checks.
+
+child_env: the environment for a process a test starts itself (a node before its master, rviz,
+the soak harness), independent of what the caller's shell had set.
 """
 import math
+import os
 import time
 import xmlrpc.client
 
@@ -15,6 +19,30 @@ import numpy as np
 import PyKDL
 import rosgraph
 import rospy
+
+
+#: rosconsole's (and rospy's) default line format: severity first, then the time, then the text.
+ROSCONSOLE_DEFAULT_FORMAT = "[${severity}] [${time}]: ${message}"
+
+#: Variables of the caller that change where a ROS process binds, which names it takes or how
+#: (and whether) it logs; a child of a test never inherits them.
+CALLER_ONLY = ("ROS_HOSTNAME", "ROS_IPV6", "ROS_NAMESPACE", "ROSCONSOLE_CONFIG_FILE",
+               "ROS_PYTHON_LOG_CONFIG_FILE", "PYTHONUTF8", "PYTHONWARNINGS", "PYTHONSTARTUP")
+
+
+def child_env(**overrides):
+    """os.environ for a child process, with the settings a test relies on made explicit.
+
+    The ROS setup (ROS_PACKAGE_PATH, PYTHONPATH, ROS_MASTER_URI of the test's master, ...) is
+    kept; CALLER_ONLY variables are dropped; ROS_IP = 127.0.0.1, rosconsole's default format,
+    line-buffered rosconsole output and unbuffered UTF-8 Python output (a pipe or a log file is
+    read while the child runs) are set; then ``overrides``.
+    """
+    env = {k: v for k, v in os.environ.items() if k not in CALLER_ONLY}
+    env.update(ROS_IP="127.0.0.1", ROSCONSOLE_FORMAT=ROSCONSOLE_DEFAULT_FORMAT,
+               ROSCONSOLE_STDOUT_LINE_BUFFERED="1", PYTHONUNBUFFERED="1", PYTHONIOENCODING="utf-8")
+    env.update(overrides)
+    return env
 
 
 def handshake(send_probe, arrived, timeout=30.0, period=0.25):
@@ -52,9 +80,12 @@ def transform_is_finite(t):
 
 
 def node_pid(name):
-    """PID of a node, or None while it is not (or no longer) reachable."""
+    """PID of a node, or None while it is not (or no longer) reachable.
+
+    A relative ``name`` is resolved in this node's namespace (the launch's, which the caller's
+    ROS_NAMESPACE may set)."""
     try:
-        uri = rosgraph.Master(rospy.get_name()).lookupNode(name)
+        uri = rosgraph.Master(rospy.get_name()).lookupNode(rospy.resolve_name(name))
         code, _, pid = xmlrpc.client.ServerProxy(uri).getPid(rospy.get_name())
     except (rosgraph.MasterError, OSError):
         return None

@@ -1,8 +1,13 @@
 """Tests of the bundled joint-state bags (data/youbot_5d.bag, data/youbot_5b.bag) and scripts/make_bag.py.
 
 * The committed bags are what the script writes: the script is run into a temporary directory
-  and the two files are compared message by message (topic, record time, header, names,
-  positions, velocities) and byte by byte (the writer is deterministic).
+  and the two files are compared message by message.  Topics, record times, headers (seq,
+  stamp, frame_id) and names must be identical, positions and velocities equal within
+  RECORD_TOL = 1e-12 (rad, rad/s; m, m/s for the fingers): the cosines and sines come from the
+  platform's NumPy and libm, whose last bits differ between Debian releases (Debian 12 against
+  13: at most 2e-15), so byte identity with the committed files holds on the platform that
+  wrote them only.  On any one platform the script is deterministic: two runs give the same
+  bytes.
 * The bags are what the launch files need: sensor_msgs/JointState on /joint_states (and, in the
   5b bag, /youbot/joint_states) with the seven youBot joint names, >= 50 Hz for >= 20 s, stamps
   from a fixed epoch equal to the record times.
@@ -36,6 +41,8 @@ NAMES = ARM + FINGERS
 BAGS = {"5d": DATA / "youbot_5d.bag", "5b": DATA / "youbot_5b.bag"}
 URDF_TOPIC = {"5d": "/joint_states", "5b": "/youbot/joint_states"}
 TOPICS = {"5d": ["/joint_states"], "5b": ["/joint_states", "/youbot/joint_states"]}
+#: Largest difference allowed between a committed and a regenerated position or velocity.
+RECORD_TOL = 1e-12
 
 
 def _load_make_bag():
@@ -104,16 +111,55 @@ def reference():
 
 # --------------------------------------------------------------------------- the script's output
 
+def record_differences(fresh, committed):
+    """(problems, worst): what differs between two lists of :func:`read` records beyond RECORD_TOL.
+
+    Topic, record time, seq, stamp, frame_id and names must be equal; positions and velocities
+    may differ by RECORD_TOL each.  ``worst`` is the largest position/velocity difference seen.
+    """
+    if len(fresh) != len(committed):
+        return [f"{len(fresh)} records, committed {len(committed)}"], math.inf
+    problems, worst = [], 0.0
+    for k, (a, b) in enumerate(zip(fresh, committed)):
+        if a[:6] != b[:6]:
+            problems.append(f"record {k}: script {a[:6]} vs committed {b[:6]}")
+            continue
+        for what, x, y in (("positions", a[6], b[6]), ("velocities", a[7], b[7])):
+            if len(x) != len(y):
+                problems.append(f"record {k}: {len(x)} {what}, committed {len(y)}")
+                continue
+            err = float(np.max(np.abs(np.subtract(x, y))))
+            worst = max(worst, err)
+            if not err <= RECORD_TOL:
+                problems.append(f"record {k} ({a[0]}, stamp {a[3]}): {what} differ by {err:.3g}:"
+                                f" script {list(x)}, committed {list(y)}")
+    return problems, worst
+
+
 def test_committed_bag_equals_script_output_messages(model, committed, regenerated):
-    fresh = read(regenerated[model])
-    assert len(fresh) == len(committed[model])
-    for k, (a, b) in enumerate(zip(fresh, committed[model])):
-        assert a == b, f"record {k} differs: script {a[:5]} vs committed {b[:5]}"
+    problems, worst = record_differences(read(regenerated[model]), committed[model])
+    assert not problems, (f"{BAGS[model]} differs from scripts/make_bag.py --model {model} "
+                          f"(tolerance {RECORD_TOL:g}):\n" + "\n".join(problems[:5]))
+    print(f"{BAGS[model].name}: {len(committed[model])} records equal, "
+          f"positions and velocities within {worst:.3g}")
 
 
-def test_committed_bag_equals_script_output_bytes(model, regenerated):
-    assert regenerated[model].read_bytes() == BAGS[model].read_bytes(), (
-        f"{BAGS[model]} is not byte-identical to the output of scripts/make_bag.py --model {model}")
+def test_record_comparison_catches_changes(committed):
+    """The comparison is not vacuous: a position moved by 1e-9, a velocity set to NaN, a stamp
+    one nanosecond late and a missing record are each reported."""
+    base = committed["5d"]
+    assert record_differences(list(base), base) == ([], 0.0)
+    moved = list(base)
+    moved[600] = moved[600][:6] + (tuple(x + 1e-9 * (j == 2) for j, x in enumerate(moved[600][6])),
+                                   moved[600][7])
+    nan_vel = list(base)
+    nan_vel[7] = nan_vel[7][:7] + ((math.nan,) + nan_vel[7][7][1:],)
+    late = list(base)
+    late[3] = late[3][:3] + (late[3][3] + 1,) + late[3][4:]
+    for changed, where in ((moved, "record 600 "), (nan_vel, "record 7 "), (late, "record 3:"),
+                           (base[:-1], "records, committed")):
+        problems, _ = record_differences(changed, base)
+        assert len(problems) == 1 and where in problems[0], problems
 
 
 def test_script_is_deterministic(tmp_path):
@@ -295,11 +341,11 @@ def test_5b_frames_turn_like_the_reference_arm(committed, reference):
 
 def test_5b_zero_is_the_arm_straight_up():
     from cw1.dh import fkine
-    from cw1.models import YOUBOT_5B, YOUBOT_5D
+    from cw1.models import YOUBOT_5B, YOUBOT_5D, readings_5b
 
     # the URDF readings of the straight-up pose (all link frames parallel to base_link)
     candle = np.radians([170.0, 65.0, -146.0, 102.5, 167.5])
-    q_5b, scale = make_bag.readings_5b(candle, YOUBOT_5D.lower, YOUBOT_5D.upper)
+    q_5b, scale = readings_5b(candle, YOUBOT_5D.lower, YOUBOT_5D.upper)
     np.testing.assert_allclose(q_5b[:4], 0.0, atol=1e-12)
     origins = fkine(YOUBOT_5B, q_5b)[:, :3, 3]
     np.testing.assert_allclose(origins[:, :2], 0.0, atol=1e-12)

@@ -4,32 +4,49 @@ Each benchmark runs once with --quick as a subprocess; the test checks that it
 exits 0, prints its tables (Markdown pipe tables headed "### <title>") with
 the expected rows, every row as wide as its header, and writes its raw
 figures as JSON.  No figure is judged: timings belong to the benchmarks, not
-to tests.  The ROS benchmarks need a built catkin workspace sourced
-(env.sh) and are skipped, with the reason, without one.
+to tests.
+
+Every benchmark runs as a user runs it, ``source env.sh && python
+scripts/bench/<name>.py``, in an environment made of HOME, PATH and CW1_WS
+only, so nothing else the caller's shell has set (ROS_MASTER_URI, ROS_IPV6,
+ROS_NAMESPACE, PYTHONPATH, LANG, ...) reaches it.  Without a built catkin
+workspace (``make setup``) there is no env.sh to source and the tests skip,
+saying so; with one, every ROS piece a benchmark needs must be found (a missing
+robot_state_publisher fails, naming the Debian package).
 """
 import json
 import os
 import re
-import shutil
+import shlex
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
 SCRIPTS = REPO / "scripts" / "bench"
+ENV_SH = REPO / "env.sh"
 
 
-def _ros_missing():
-    """Why the ROS benchmarks cannot run here, or None."""
-    if shutil.which("roscore") is None:
-        return "roscore is not on PATH (source env.sh)"
-    probe = subprocess.run([sys.executable, "-c", "import rospy, cw1.srv"], cwd="/tmp",
-                           capture_output=True, text=True)
+def user_env():
+    """The environment of a fresh shell: HOME, PATH and the workspace choice (CW1_WS)."""
+    return {k: os.environ[k] for k in ("HOME", "PATH", "CW1_WS") if k in os.environ}
+
+
+def in_env_sh(command, timeout):
+    """Run ``source env.sh && command`` (bash) in :func:`user_env`; returns the CompletedProcess.
+
+    Skips when env.sh cannot be sourced (no built workspace).
+    """
+    env_sh = shlex.quote(str(ENV_SH))
+    probe = subprocess.run(["bash", "-c", f". {env_sh}"], env=user_env(), cwd="/tmp",
+                           capture_output=True, text=True, encoding="utf-8", errors="replace",
+                           timeout=60)
     if probe.returncode != 0:
-        return "rospy or the generated cw1.srv is not importable (build and source env.sh)"
-    return None
+        pytest.skip(f"env.sh cannot be sourced (run `make setup`): {probe.stderr.strip()}")
+    return subprocess.run(["bash", "-c", f". {env_sh} && {command}"], env=user_env(), cwd="/tmp",
+                          capture_output=True, text=True, encoding="utf-8", errors="replace",
+                          timeout=timeout)
 
 
 def parse_tables(text):
@@ -69,21 +86,33 @@ def first_cells(rows):
 
 def run_bench(name, tmp_path, timeout):
     out_dir = tmp_path / "bench"
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(p for p in (env.get("PYTHONPATH"), str(REPO)) if p)
-    proc = subprocess.run([sys.executable, str(SCRIPTS / f"{name}.py"), "--quick",
-                           "--out-dir", str(out_dir)], cwd="/tmp", env=env,
-                          capture_output=True, text=True, timeout=timeout)
+    script = SCRIPTS / f"{name}.py"
+    proc = in_env_sh(f"exec python {shlex.quote(str(script))} --quick --out-dir {shlex.quote(str(out_dir))}",
+                     timeout)
     assert proc.returncode == 0, f"{name} --quick failed ({proc.returncode}):\n" \
                                  f"{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
     raw = out_dir / f"{name}.json"
     assert raw.is_file(), f"{name} did not write {raw}"
-    with open(raw) as fh:
+    with open(raw, encoding="utf-8") as fh:
         payload = json.load(fh)
     assert payload["quick"] is True
     assert payload["machine"]["cores"] >= 1
     assert payload["tables"], "no tables in the raw figures"
     return parse_tables(proc.stdout), payload
+
+
+def test_env_sh_gives_the_ros_pieces_the_benchmarks_use():
+    """rospy, the generated cw1.srv, roscore and robot_state_publisher (found the catkin way)."""
+    proc = in_env_sh("python -c 'import rospy, cw1.srv' && command -v roscore && "
+                     "catkin_find --libexec robot_state_publisher robot_state_publisher", 60)
+    assert proc.returncode == 0 and proc.stdout.split(), (
+        "in the env.sh shell rospy and cw1.srv must import, and roscore and robot_state_publisher "
+        "(Debian packages python3-rospy, ros-core-dev, ros-robot-state-publisher) must be found:\n"
+        f"{proc.stdout}\n{proc.stderr}")
+    rsp = Path(proc.stdout.split()[-1])
+    assert rsp.name == "robot_state_publisher" and os.access(rsp, os.X_OK), (
+        "catkin_find --libexec robot_state_publisher robot_state_publisher found no executable "
+        f"(Debian package ros-robot-state-publisher):\n{proc.stdout}")
 
 
 NUMBER = re.compile(r"^-?\d+(\.\d+)?")
@@ -123,9 +152,6 @@ def test_bench_fk_quick(tmp_path):
 
 
 def test_bench_services_quick(tmp_path):
-    why = _ros_missing()
-    if why:
-        pytest.skip(why)
     tables, payload = run_bench("bench_services", tmp_path, timeout=180)
     _, rows = table(tables, "Part 5a - one client")
     services = [r[1] for r in rows]
@@ -140,11 +166,6 @@ def test_bench_services_quick(tmp_path):
 
 
 def test_bench_node_quick(tmp_path):
-    why = _ros_missing()
-    if why:
-        pytest.skip(why)
-    if not Path("/usr/lib/robot_state_publisher/robot_state_publisher").exists():
-        pytest.skip("robot_state_publisher (ros-robot-state-publisher) is not installed")
     tables, payload = run_bench("bench_node", tmp_path, timeout=240)
     _, rows = table(tables, "Part 1 - /joint_states at")
     assert first_cells(rows) == ["robot_state_publisher (anchor)", "fkine node (cw1q5d_node.py)",

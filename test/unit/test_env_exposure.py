@@ -12,6 +12,8 @@ ROS_HOSTNAME and ROS_MASTER_URI:
 The last case starts a rospy node's XML-RPC server the way rospy does
 (rosgraph.network.get_bind_address) inside the env.sh environment and checks it binds to
 127.0.0.1.  env.sh needs a built workspace (``make setup``; CW1_WS selects another one).
+Only HOME, PATH and CW1_WS are taken from the caller: the results do not depend on what else
+the caller's shell has set.
 """
 
 import os
@@ -22,7 +24,6 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[2]
 ENV_SH = REPO / "env.sh"
-ROS_VARS = ("ROS_IP", "ROS_HOSTNAME", "ROS_MASTER_URI")
 
 
 def _workspace():
@@ -36,11 +37,13 @@ def _require_workspace():
 
 def _source_env(preset, command='printf "%s|%s|%s" "${ROS_IP-<unset>}" '
                                   '"${ROS_HOSTNAME-<unset>}" "${ROS_MASTER_URI-<unset>}"'):
-    """Run `source env.sh; command` with only `preset` of the ROS network variables set."""
-    env = {k: v for k, v in os.environ.items() if k not in ROS_VARS}
+    """Run `source env.sh; command` in a fresh login-like environment: HOME, PATH, the workspace
+    choice (CW1_WS) and `preset`; nothing else of the caller's (ROS_IPV6, ROS_NAMESPACE, ...)."""
+    env = {k: os.environ[k] for k in ("HOME", "PATH", "CW1_WS") if k in os.environ}
     env.update(preset)
     proc = subprocess.run(["bash", "-c", f'source "{ENV_SH}" && {command}'],
-                          capture_output=True, text=True, env=env, cwd="/tmp", timeout=60)
+                          capture_output=True, text=True, encoding="utf-8", errors="replace",
+                          env=env, cwd="/tmp", timeout=60)
     assert proc.returncode == 0, f"sourcing env.sh failed: {proc.stderr}"
     return proc.stdout
 

@@ -36,6 +36,7 @@ from hypothesis import strategies as st
 
 PyKDL = pytest.importorskip("PyKDL")
 rospy = pytest.importorskip("rospy")
+import genpy  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from cw1.dh import check_joint_positions, fkine  # noqa: E402
@@ -348,12 +349,19 @@ def test_valid_messages_with_junk_in_other_joints(name, q, extra, order):
 
 
 def test_negative_stamps_cannot_be_sent():
-    """ROS 1 time is unsigned on the wire: a negative stamp never reaches a node."""
-    with pytest.raises(TypeError, match="time values must be positive"):
+    """ROS 1 time is unsigned on the wire: a negative stamp never reaches a node.
+
+    Checked by exception type (genpy's API), not by wording: the text comes from Python's struct
+    module and differs between Python versions."""
+    with pytest.raises(TypeError):
         rospy.Time(-1, 0)
-    msg = JointState()
-    msg.header.stamp.secs = -1
-    with pytest.raises(Exception, match="argument out of range|format requires"):
-        msg.serialize(io.BytesIO())
+    rospy.Time(0, 0)                # the same call with a valid value works
+    for field in ("secs", "nsecs"):
+        msg = JointState()
+        setattr(msg.header.stamp, field, -1)
+        with pytest.raises(genpy.SerializationError):
+            msg.serialize(io.BytesIO())
+        setattr(msg.header.stamp, field, 0)
+        msg.serialize(io.BytesIO())     # the same message with the field at 0 can be sent
     msg.header.stamp = rospy.Time(*TIME_MAX)
     msg.serialize(io.BytesIO())     # the largest stamp can be sent

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from cw1 import dh
-from cw1.models import JOINT_NAMES, MODELS, YOUBOT_5B, YOUBOT_5D, get_model
+from cw1.models import JOINT_NAMES, MODELS, YOUBOT_5B, YOUBOT_5D, get_model, readings_5b
 
 REPO = Path(__file__).resolve().parents[2]
 REFERENCE_URDF = Path(os.environ.get("CW1_REFERENCE_URDF",
@@ -234,15 +234,91 @@ def test_5d_batch_against_reference_urdf(reference_urdf):
 
 def test_5d_against_package_xacro(tmp_path):
     """The package's own youBot description must have the reference kinematics."""
-    if not PACKAGE_XACRO.is_file():
-        pytest.skip(f"{PACKAGE_XACRO} not present")
+    assert PACKAGE_XACRO.is_file(), f"{PACKAGE_XACRO} is missing"
     xacro = Path(sys.executable).with_name("xacro")
     exe = str(xacro) if xacro.is_file() else shutil.which("xacro")
     if exe is None:
-        pytest.skip("xacro executable not found next to the Python interpreter or on PATH")
+        pytest.fail("the xacro executable is neither next to the Python interpreter nor on PATH "
+                    "(PyPI xacro, installed in .venv by make setup)")
     out = tmp_path / "youbot_arm.urdf"
     subprocess.run([exe, str(PACKAGE_XACRO), "-o", str(out)], check=True, capture_output=True, timeout=60)
     run_5d_checks(out)
+
+
+# ------------------------------------------------------------------------------------------
+# readings_5b: URDF readings -> simplified-arm readings
+# ------------------------------------------------------------------------------------------
+def test_readings_5b_turn_the_5b_frames_like_the_urdf_links(reference_urdf):
+    """For q_5b = readings_5b(q): 5b frame A5 has the orientation of arm_link_ee, z_{i-1} of the 5b
+    arm lies along polarity_5d_i * (URDF axis of arm_joint_i), and each of A1..A4 keeps one
+    fixed orientation relative to the URDF link it follows, over the whole joint range."""
+    arm = UrdfArm(reference_urdf)
+    configs = np.array(joint_range_configurations(arm.limits, 200, seed=11))
+    q_5b, _ = readings_5b(configs)
+    follows = ("arm_link_1", "arm_link_2", "arm_link_3", "arm_link_4")   # A_i moves with link i
+    relative = {}
+    for q, qb in zip(configs, q_5b):
+        poses, axes = arm.frames(q)
+        T = dh.fkine(YOUBOT_5B, qb)
+        np.testing.assert_allclose(T[4, :3, :3], poses["arm_link_ee"][:3, :3], rtol=0, atol=TOL_DIR,
+                                   err_msg=f"A5 orientation at q = {q.tolist()}")
+        z = [np.array([0.0, 0.0, 1.0])] + [T[i, :3, 2] for i in range(4)]
+        for i, name in enumerate(JOINT_NAMES):
+            np.testing.assert_allclose(z[i], YOUBOT_5D.polarity[i] * axes[name][1], rtol=0, atol=TOL_DIR,
+                                       err_msg=f"z{i} at q = {q.tolist()}")
+        for i, link in enumerate(follows):
+            R = poses[link][:3, :3].T @ T[i, :3, :3]
+            relative.setdefault(link, R)
+            np.testing.assert_allclose(R, relative[link], rtol=0, atol=TOL_DIR,
+                                       err_msg=f"A{i + 1} relative to {link} at q = {q.tolist()}")
+
+
+def test_readings_5b_orientations_equal_the_5d_frames():
+    rng = np.random.default_rng(12)
+    q = rng.uniform(YOUBOT_5D.lower, YOUBOT_5D.upper, (100, 5))
+    q_5b, _ = readings_5b(q)
+    F5b, F5d = dh.fkine_batch_all(YOUBOT_5B, q_5b), dh.fkine_batch_all(YOUBOT_5D, q)
+    np.testing.assert_allclose(F5b[..., :3, :3], F5d[..., :3, :3], rtol=0, atol=1e-12)
+    # the origins differ by the link lengths only: A1 by the shoulder offset (0.033 m) and the height
+    assert np.abs(F5b[..., :3, 3] - F5d[..., :3, 3]).max() < 0.08
+
+
+def test_readings_5b_range_and_velocity_scale():
+    """The middle of each joint's range maps into [-pi, pi); scale is the derivative d q_5b / d q_5d."""
+    mid_5d = 0.5 * (YOUBOT_5D.lower + YOUBOT_5D.upper)
+    mid_5b, scale = readings_5b(mid_5d)
+    assert ((mid_5b >= -math.pi) & (mid_5b < math.pi)).all(), mid_5b
+    np.testing.assert_array_equal(scale, YOUBOT_5D.polarity / YOUBOT_5B.polarity)
+    h = 1e-6
+    for i in range(5):
+        step = np.zeros(5)
+        step[i] = h
+        plus, _ = readings_5b(mid_5d + step)
+        np.testing.assert_allclose((plus - mid_5b) / h, scale * (np.arange(5) == i), atol=1e-6)
+    # q = lower .. upper maps onto an interval of the same length around the mapped middle
+    lo, _ = readings_5b(YOUBOT_5D.lower)
+    up, _ = readings_5b(YOUBOT_5D.upper)
+    np.testing.assert_allclose(np.abs(up - lo), YOUBOT_5D.upper - YOUBOT_5D.lower, atol=1e-12)
+    np.testing.assert_allclose(0.5 * (lo + up), mid_5b, atol=1e-12)
+
+
+def test_readings_5b_shapes_and_input_types():
+    rng = np.random.default_rng(13)
+    batch = rng.uniform(YOUBOT_5D.lower, YOUBOT_5D.upper, (3, 4, 5))
+    q_5b, scale = readings_5b(batch)
+    assert q_5b.shape == (3, 4, 5) and scale.shape == (5,)
+    one, _ = readings_5b(tuple(float(x) for x in batch[1, 2]))
+    assert one.shape == (5,)
+    np.testing.assert_array_equal(one, q_5b[1, 2])
+    listed, _ = readings_5b(batch[0].tolist(), tuple(YOUBOT_5D.lower), list(YOUBOT_5D.upper))
+    np.testing.assert_array_equal(listed, q_5b[0])
+    for bad in (0.5, [0.1, 0.2], np.zeros((2, 6))):
+        with pytest.raises(ValueError, match="q_5d: expected shape"):
+            readings_5b(bad)
+    with pytest.raises(ValueError, match="lower_5d/upper_5d"):
+        readings_5b(np.zeros(5), np.full(5, -np.inf), YOUBOT_5D.upper)
+    with pytest.raises(ValueError, match="lower_5d/upper_5d"):
+        readings_5b(np.zeros(5), YOUBOT_5D.lower[:4], YOUBOT_5D.upper)
 
 
 # ------------------------------------------------------------------------------------------

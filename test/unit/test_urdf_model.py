@@ -11,6 +11,7 @@ variable ``CW1_REFERENCE_URDF`` names another file.
 
 import math
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -152,10 +153,13 @@ def reference():
 def test_expansion_passes_check_urdf(expanded_file):
     exe = shutil.which("check_urdf")
     if exe is None:
-        pytest.skip("check_urdf (Debian package liburdfdom-tools) is not installed")
-    result = subprocess.run([exe, str(expanded_file)], capture_output=True, text=True, timeout=60)
+        pytest.fail("check_urdf is not on PATH: install the Debian package liburdfdom-tools (make setup does)")
+    result = subprocess.run([exe, str(expanded_file)], capture_output=True, text=True, encoding="utf-8",
+                            errors="replace", timeout=60)
     assert result.returncode == 0, "check_urdf failed:\n%s\n%s" % (result.stdout, result.stderr)
-    assert "Successfully Parsed" in result.stdout
+    # check_urdf prints the link tree it parsed (the wording around it differs between versions)
+    links = set(re.findall(r"(?:root Link|child\(\d+\)):\s+(\S+)", result.stdout))
+    assert links == {link.name for link in URDF.from_xml_string(expanded_file.read_text()).links}, result.stdout
 
 
 def test_robot_name(model):
