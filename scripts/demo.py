@@ -9,14 +9,19 @@ and writes into ``demo/`` (next to this script's package root):
 * ``rviz.png``        screenshot of rviz mid-motion: the arm model and the frames A1..A5
 * ``a5_path.png``     the path of A5 (the end-effector frame) over the bag, as broadcast on /tf
 * ``tf_frames.png``   the tf tree (tf2_tools view_frames; also ``tf_frames.pdf`` and ``.gv``)
+* ``sliders.png``     screenshot of ``roslaunch cw1 cw1q5d.launch gui:=true``: rviz with the
+                      joint-slider window beside it, the arm at the sliders' start pose
 * ``log/``            the ROS logs of the run
 
 and prints a table of A1..A5 at a few bag times, with the distance of A5 from arm_link_ee
-(robot_state_publisher's end-effector frame) at the same stamps.  Everything it started is
-stopped at the end, also on an error or Ctrl-C.  It gives up after DEADLINE_S seconds.
+(robot_state_publisher's end-effector frame) at the same stamps.  Then it stops that launch
+and runs the slider mode on a second Xvfb (wider, for both windows) and master for
+``sliders.png``.  Everything it started is stopped at the end, also on an error or Ctrl-C.  It
+gives up after DEADLINE_S seconds.
 
-Needs Xvfb (apt: xvfb), Pillow with XCB support (apt: python3-pil) for the screenshot, graphviz
-(apt: graphviz) for the tf tree, matplotlib (apt: python3-matplotlib) for the plot.
+Needs Xvfb (apt: xvfb), Pillow with XCB support (apt: python3-pil) for the screenshots, graphviz
+(apt: graphviz) for the tf tree, matplotlib (apt: python3-matplotlib) for the plot, xdotool
+(apt: xdotool) to find and place the slider window.
 """
 import os
 import select
@@ -45,7 +50,11 @@ SHOT_AT = 15.5
 TABLE_AT = (2.0, 8.0, 14.0, 20.0)
 #: Wall time [s] after rviz has come up before the screenshot may be taken (first renders).
 RVIZ_WARMUP_S = 5.0
-DEADLINE_S = 110.0
+#: Screen of the slider screenshot: rviz (1280 x 800, its configuration) and the slider window.
+SLIDERS_SCREEN = "1600x800x24"
+SLIDERS_LAUNCH = ("cw1", "cw1q5d.launch", "gui:=true")
+SLIDER_WINDOW_CLASS = "joint_state_publisher_gui"
+DEADLINE_S = 170.0
 
 
 class DemoError(RuntimeError):
@@ -114,13 +123,13 @@ class Processes:
                 pass
 
 
-def start_xvfb(procs):
+def start_xvfb(procs, screen=SCREEN):
     """Start Xvfb on a free display (it picks the number itself); returns ":N"."""
     if shutil.which("Xvfb") is None:
         raise DemoError("Xvfb not found (Debian package: xvfb)")
     rfd, wfd = os.pipe()
     try:
-        proc = procs.start("Xvfb", ["Xvfb", "-displayfd", str(wfd), "-screen", "0", SCREEN,
+        proc = procs.start("Xvfb", ["Xvfb", "-displayfd", str(wfd), "-screen", "0", screen,
                                     "-nolisten", "tcp", "-noreset"],
                            pass_fds=(wfd,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         os.close(wfd)
@@ -381,6 +390,66 @@ def run(procs, t_start, runtime_dir):
         print(f"{(stamp - t0) / 1e9:7.2f} {cells}   {err:9.1e}")
     print(f"A5 vs {EE} (robot_state_publisher) at {len(ee_err)} stamps: max distance {max(ee_err):.2e} m")
     rospy.signal_shutdown("demo finished")
+    launcher.send_signal(signal.SIGINT)
+    try:
+        launcher.wait(timeout=20)
+    except subprocess.TimeoutExpired:
+        pass                    # stop_all ends it
+    waiting_for[:] = ["rviz and the slider window of the gui launch"]
+    sliders_shot(procs, runtime_dir, logdir, remaining)
+
+
+def xdotool(env, *args):
+    """stdout of one xdotool command (apt: xdotool)."""
+    return subprocess.run(["xdotool", *args], env=env, capture_output=True, text=True,
+                          timeout=10).stdout.split()
+
+
+def sliders_shot(procs, runtime_dir, logdir, remaining):
+    """``roslaunch cw1 cw1q5d.launch gui:=true`` on its own Xvfb and master -> demo/sliders.png."""
+    import rosgraph
+
+    if shutil.which("xdotool") is None:
+        raise DemoError("xdotool not found (Debian package: xdotool)")
+    display = start_xvfb(procs, SLIDERS_SCREEN)
+    port = free_port()
+    env = dict(os.environ)
+    env.update(DISPLAY=display, ROS_MASTER_URI=f"http://127.0.0.1:{port}", ROS_IP="127.0.0.1",
+               LIBGL_ALWAYS_SOFTWARE="1", XDG_RUNTIME_DIR=runtime_dir, ROS_LOG_DIR=str(logdir))
+    env.pop("ROS_HOSTNAME", None)
+    print(f"demo: Xvfb on {display}, ROS master on port {port}; roslaunch {' '.join(SLIDERS_LAUNCH)}",
+          flush=True)
+    with open(logdir / "roslaunch_sliders.out", "wb") as out:
+        launcher = procs.start("roslaunch sliders", ["roslaunch", "-p", str(port), *SLIDERS_LAUNCH],
+                               stop_signal=signal.SIGINT, env=env, stdout=out,
+                               stderr=subprocess.STDOUT, cwd=runtime_dir)
+    master = rosgraph.Master("/cw1_demo", master_uri=env["ROS_MASTER_URI"])
+    rviz_up_at, window = None, None
+    while True:
+        remaining()
+        if launcher.poll() is not None:
+            raise DemoError(f"roslaunch ended (status {launcher.returncode}), see "
+                            f"{logdir}/roslaunch_sliders.out")
+        procs.remember_descendants()
+        if rviz_up_at is None:
+            try:
+                if rviz_is_up(master):
+                    rviz_up_at = time.monotonic()
+            except (OSError, rosgraph.MasterException):   # master not up yet
+                pass
+        if window is None:
+            found = xdotool(env, "search", "--onlyvisible", "--class", SLIDER_WINDOW_CLASS)
+            if found:
+                window = found[0]
+                # no window manager on Xvfb: place it right of rviz's 1280 x 800 window
+                xdotool(env, "windowmove", window, "1288", "0")
+                xdotool(env, "windowsize", window, "308", "560")
+        if window is not None and rviz_up_at is not None \
+                and time.monotonic() - rviz_up_at >= RVIZ_WARMUP_S:
+            break
+        time.sleep(0.1)
+    size = grab_screen(display, OUT / "sliders.png")
+    print(f"demo: slider screenshot ({size[0]}x{size[1]})", flush=True)
 
 
 def main():
@@ -410,7 +479,8 @@ def main():
     if status == 0:
         print()
         print(f"demo: done in {time.monotonic() - t_start:.1f} s; files in {OUT}/:")
-        for name in ("rviz.png", "a5_path.png", "tf_frames.png", "tf_frames.pdf", "tf_frames.gv", "log/"):
+        for name in ("rviz.png", "a5_path.png", "tf_frames.png", "tf_frames.pdf", "tf_frames.gv",
+                     "sliders.png", "log/"):
             path = OUT / name
             if path.exists():
                 size = f"{path.stat().st_size:>9d} bytes" if path.is_file() else "directory"

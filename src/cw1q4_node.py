@@ -3,8 +3,8 @@
 
 Services (names relative to the node's namespace, so remappable):
   quat2zyx        cw1/quat2zyx         quaternion (x, y, z, w) -> Z-Y-X Euler angles
-                                       (x, y, z) with R = Rz(z)·Ry(y)·Rx(x), radians
-  quat2rodrigues  cw1/quat2rodrigues   quaternion -> rotation vector θ·k, θ in [0, π]
+                                       (x, y, z) with R = Rz(z)*Ry(y)*Rx(x), radians
+  quat2rodrigues  cw1/quat2rodrigues   quaternion -> rotation vector theta*k, theta in [0, pi]
   rotmat2quat     cw1/rotmat2quat      9 numbers, row-major -> unit quaternion, w >= 0
 
 All the mathematics is in cw1.rotations; this node only converts messages.

@@ -30,6 +30,13 @@ Part 1c  a py-spy sampling profile of the running node at 1 kHz (when py-spy
 Part 6   scaling: CPU per message, latency and fraction handled from 100 Hz to
          5 kHz, for the node and robot_state_publisher; the first rate at which
          the node drops messages; a PNG plot in bench/.
+Part 7   the launched system: launch/cw1q5d.launch play_bag:=false rviz:=false
+         (robot_state_publisher, the fkine node and, as shipped, joint_state_guard
+         in front of robot_state_publisher) fed the same 1 kHz stream, with the
+         guard (as shipped) and without it (guard:=false), in turn; CPU per
+         message summed over every process the launch file starts (roslaunch
+         itself and the load generator excluded), per process, beside
+         robot_state_publisher alone (Part 1).
 
 Runs never overlap (so the nodes do not compete for the cores).  One private
 ROS master on a free port; every process started here is stopped at the end.
@@ -56,7 +63,6 @@ import benchlib as bl  # noqa: E402
 SCRIPT = os.path.abspath(__file__)
 ARM_JOINTS = [f"arm_joint_{i}" for i in range(1, 6)]
 GRIPPER_JOINTS = ["gripper_finger_joint_l", "gripper_finger_joint_r"]
-RSP_BIN = "/usr/lib/robot_state_publisher/robot_state_publisher"
 XACRO = bl.REPO / "urdf" / "youbot_arm.urdf.xacro"
 Q1_RANGE = (0.3, 5.6)           # joint 1 sweeps this range once per run (rad)
 Q_FIXED = (1.2, -2.3, 1.8)      # joints 2, 3, 4 (rad): the arm reaches out from the axis
@@ -316,7 +322,9 @@ class Session:
         master_pid = self.bench.master_pid
         busy0, mine0 = bl.machine_busy_seconds(), bl.group_cpu_seconds(mine)
         mcpu0 = bl.cpu_seconds(master_pid)
+        nodes = launched_nodes(self.proc.pid) if self.kind in SYSTEMS else {}
         cpu0, t0 = bl.cpu_times(self.proc.pid), time.monotonic()
+        node_cpu0 = {name: bl.cpu_times(pid) for name, pid in nodes.items()}
         gc.disable()                         # no collector pauses in the listener meanwhile
         open(go, "w").close()
         m.wait_for(lambda: os.path.exists(result) or failed(), f"the stream ({self.pub_log})",
@@ -331,14 +339,28 @@ class Session:
                 break
             last = len(rec.rx)
         cpu1, t1 = bl.cpu_times(self.proc.pid), time.monotonic()
+        node_cpu1 = {name: bl.cpu_times(pid) for name, pid in nodes.items()}
         busy1, mine1 = bl.machine_busy_seconds(), bl.group_cpu_seconds(mine)
         mcpu1 = bl.cpu_seconds(master_pid)
         gc.enable()
         rx = rec.take()
         with open(result) as fh:
             sent = json.load(fh)
-        r = analyse(self.kind, rate, sent, rx, (cpu1[0] - cpu0[0], cpu1[1] - cpu0[1]),
-                    t1 - t0, expected)
+        if nodes:       # the launched system: every node, roslaunch itself excluded
+            per_node = {name: sum(node_cpu1[name]) - sum(node_cpu0[name]) for name in nodes}
+            cpu_pair = (sum(node_cpu1[k][0] - node_cpu0[k][0] for k in nodes),
+                        sum(node_cpu1[k][1] - node_cpu0[k][1] for k in nodes))
+        else:
+            per_node = None
+            cpu_pair = (cpu1[0] - cpu0[0], cpu1[1] - cpu0[1])
+        r = analyse(self.kind, rate, sent, rx, cpu_pair, t1 - t0, expected)
+        if per_node is not None:
+            r["cpu_per_msg_by_node_s"] = {k: v / r["sent"] for k, v in per_node.items()}
+            r["roslaunch_cpu_per_msg_s"] = (sum(cpu1) - sum(cpu0)) / r["sent"]
+            rsp_frames, _ = decode(rx, "arm_link_5")
+            stamps = set(sent["stamps_ns"])
+            r["rsp_handled"] = len({st for _, st, _ in rsp_frames if st in stamps})
+            r["rsp_fraction"] = r["rsp_handled"] / r["sent"]
         # CPU used meanwhile by everything but this benchmark's processes
         r["other_cpu_cores"] = max(0.0, (busy1 - busy0) - (mine1 - mine0)) / (t1 - t0)
         r["master_cpu_per_msg_s"] = (mcpu1 - mcpu0) / r["sent"]
@@ -373,18 +395,30 @@ class Bench:
                             env=env, log=log)
         elif kind == "rsp":
             name = "robot_state_publisher"
-            proc = bl.spawn([RSP_BIN, f"__name:={name}", "_publish_frequency:=100000.0"],
+            proc = bl.spawn([bl.ros_executable("robot_state_publisher", "robot_state_publisher"), f"__name:={name}", "_publish_frequency:=100000.0"],
                             env=env, log=log)
         elif kind == "seed":
             name = "seed_style_fkine"
             proc = bl.spawn([bl.python_exe(), SCRIPT, "--seed-node"], env=env, log=log)
+        elif kind in SYSTEMS:
+            name = "fkine_5d"
+            proc = bl.spawn(["roslaunch", "cw1", "cw1q5d.launch", "play_bag:=false", "rviz:=false",
+                             f"guard:={'true' if kind == 'system' else 'false'}"], env=env, log=log)
         else:
             raise ValueError(kind)
         m = self.master
         m.wait_for(lambda: proc.poll() is None and f"/{name}" in m.publishers("/tf")
                    and f"/{name}" in m.subscribers("/joint_states"),
                    f"{kind} to advertise /tf and subscribe /joint_states (log {log})", timeout=30)
-        m.wait_for(lambda: self.rec.connections() >= 1, f"the listener to connect to {kind}")
+        if kind in SYSTEMS:
+            rsp_in = "/joint_states_valid" if kind == "system" else "/joint_states"
+            m.wait_for(lambda: "/robot_state_publisher" in m.publishers("/tf")
+                       and "/robot_state_publisher" in m.subscribers(rsp_in)
+                       and (kind != "system" or "/joint_state_guard" in m.subscribers("/joint_states")),
+                       f"robot_state_publisher of {kind} (log {log})", timeout=30)
+            m.wait_for(lambda: self.rec.connections() >= 2, f"the listener to connect to {kind}")
+        else:
+            m.wait_for(lambda: self.rec.connections() >= 1, f"the listener to connect to {kind}")
         return proc
 
     def stop_node(self, proc):
@@ -407,7 +441,7 @@ def analyse(kind, rate, sent, rx, cpu_user_sys, wall, expected):
             k = expected.index_of(p) if expected is not None else None
         else:
             k = index.get(st)
-            if k is not None and expected is not None and kind == "fkine":
+            if k is not None and expected is not None and kind in ("fkine",) + SYSTEMS:
                 pos_err = max(pos_err, max(abs(a - b) for a, b in zip(p, expected.pos[k])))
         if k is not None and k not in first:
             first[k] = t_rx
@@ -431,6 +465,29 @@ def analyse(kind, rate, sent, rx, cpu_user_sys, wall, expected):
         "cpu_system_s": cpu_user_sys[1], "wall_s": wall, "cpu_per_msg_s": cpu / n,
         "cpu_fraction": cpu / sent["elapsed"], "max_position_error_m": pos_err,
     }
+
+
+#: The launched systems of Part 7: cw1q5d.launch with its guard (as shipped) and without.
+SYSTEMS = ("system_noguard", "system")
+
+
+def launched_nodes(roslaunch_pid, timeout=30.0):
+    """{node name: pid} of the nodes a roslaunch process started (its children, by __name:=)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        nodes = {}
+        for pid in bl._children_of(roslaunch_pid):
+            try:
+                with open(f"/proc/{pid}/cmdline", "rb") as fh:
+                    args = fh.read().decode(errors="replace").split("\0")
+            except OSError:
+                continue
+            name = next((a.split(":=", 1)[1] for a in args if a.startswith("__name:=")), None)
+            if name:
+                nodes[name] = pid
+        if {"fkine_5d", "robot_state_publisher"} <= set(nodes) or time.monotonic() > deadline:
+            return nodes
+        time.sleep(0.1)
 
 
 LABELS = {"fkine": "fkine node (cw1q5d_node.py)",
@@ -504,6 +561,69 @@ def run_all(bench, main_rate, main_dur, rates, scale_dur, profile=None, budget=N
         finally:
             session.close()
     return main, scaling, prof
+
+
+def run_system(bench, rate, duration, rounds, budget):
+    """Part 7: cw1q5d.launch (live) without and with its guard, in turn, `rounds` times each."""
+    runs = {kind: [] for kind in SYSTEMS}
+    expected = Expected(int(round(rate * duration)))
+    for i in range(rounds):
+        for kind in SYSTEMS:
+            session = Session(bench, kind)
+            try:
+                r = budget.measure(session, rate, duration, expected)
+                r["round"] = i + 1
+                runs[kind].append(r)
+                _report(f"{kind} (round {i + 1})", rate, duration, r)
+            finally:
+                session.close()
+    return runs
+
+
+SYSTEM_LABELS = {"system_noguard": "cw1q5d.launch guard:=false: robot_state_publisher + fkine",
+                 "system": "cw1q5d.launch as shipped: + joint_state_guard"}
+
+
+def table_system(runs, rsp, rate, duration):
+    """Part 7: CPU per message of the launched system, with and without the guard."""
+    med = lambda rs, f: float(np.median([f(r) for r in rs]))  # noqa: E731
+    node_names = ("robot_state_publisher", "fkine_5d", "joint_state_guard")
+    tab = bl.Table(f"Part 7 - the launched system at {rate:g} Hz for {duration:g} s "
+                   f"(median of {len(runs['system'])} rounds)",
+                   ["system", "messages -> A5", "messages -> arm_link_5",
+                    "CPU per message, all nodes (us)", "robot_state_publisher (us)",
+                    "fkine_5d (us)", "joint_state_guard (us)", "CPU / RSP alone's"],
+                   note="launch/cw1q5d.launch play_bag:=false rviz:=false on the benchmark's "
+                        "master, fed Part 1's stream; CPU = utime + stime of every node the "
+                        "launch file starts over the stream and its drain (roslaunch itself, "
+                        "mostly idle, and the load generator excluded); the two systems ran in "
+                        "turn, each in new processes.  'robot_state_publisher alone' is Part 1's "
+                        "anchor row (its own process, same stream).")
+    out = {}
+    tab.add("robot_state_publisher alone (Part 1)", f"-",
+            f"{100 * rsp['fraction']:.2f} %", f"{rsp['cpu_per_msg_s'] * 1e6:.0f}",
+            f"{rsp['cpu_per_msg_s'] * 1e6:.0f}", "-", "-", "1.00x")
+    for kind in SYSTEMS:
+        rs = runs[kind]
+        total = med(rs, lambda r: r["cpu_per_msg_s"])
+        by = {name: med(rs, lambda r: r["cpu_per_msg_by_node_s"].get(name, math.nan))
+              for name in node_names}
+        handled = sum(r["handled"] for r in rs)
+        rsp_handled = sum(r["rsp_handled"] for r in rs)
+        sent = sum(r["sent"] for r in rs)
+        out[kind] = {"cpu_per_msg_s": total, "cpu_per_msg_by_node_s": by,
+                     "fraction": handled / sent, "rsp_fraction": rsp_handled / sent,
+                     "roslaunch_cpu_per_msg_s": med(rs, lambda r: r["roslaunch_cpu_per_msg_s"])}
+        tab.add(SYSTEM_LABELS[kind], f"{100 * handled / sent:.2f} %",
+                f"{100 * rsp_handled / sent:.2f} %", f"{total * 1e6:.0f}",
+                *(f"{by[name] * 1e6:.0f}" if by[name] == by[name] else "-" for name in node_names),
+                bl.ratio(total, rsp["cpu_per_msg_s"]))
+    g, ng = out["system"]["cpu_per_msg_s"], out["system_noguard"]["cpu_per_msg_s"]
+    out["guard_cost_per_msg_s"] = g - ng
+    tab.note += (f"  The guard costs {1e6 * (g - ng):.0f} us of CPU per message "
+                 f"({100 * (g - ng) / ng:.0f} % of the system without it).")
+    tab.print()
+    return out, tab
 
 
 def combine(runs):
@@ -940,6 +1060,8 @@ def main(argv=None):
         budget = Budget(0 if args.quick else args.retries, 0 if args.quick else 120)
         main_runs, scale_res, prof = run_all(bench, main_rate, main_dur, rates, scale_dur,
                                              profile, budget, 1 if args.quick else args.rounds)
+        system_runs = run_system(bench, main_rate, main_dur, 1 if args.quick else args.rounds,
+                                 budget)
         rospy.signal_shutdown("benchmark done")
     main_res = {kind: combine(runs) for kind, runs in main_runs.items()}
     payload["main"] = main_res
@@ -956,6 +1078,9 @@ def main(argv=None):
     scaling, tab6 = table_scaling(scale_res, rates, scale_dur)
     payload["scaling"] = scaling
     tables.append(tab6)
+    payload["system"], tab7 = table_system(system_runs, main_res["rsp"], main_rate, main_dur)
+    payload["system_rounds"] = system_runs
+    tables.append(tab7)
     payload["tables"] = [t.as_dict() for t in tables]
     payload["plot"] = plot_scaling(scaling, args.out_dir)
     if prof is not None:

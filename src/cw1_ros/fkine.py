@@ -49,11 +49,7 @@ instance) are ignored, values included.  A zero stamp is replaced by
 well (no /clock yet) the message is skipped.  Stamps going backwards (a looping
 bag) are broadcast as they are, with a warning saying what listeners will do.
 """
-import math
 import threading
-import time
-from collections import namedtuple
-from operator import itemgetter
 
 import rospy
 import tf2_ros
@@ -62,24 +58,14 @@ from sensor_msgs.msg import JointState
 
 from cw1.dh import fkine_poses, load_model
 from cw1.models import get_model
+# The kinds of skipped message (the order of the checks in FkineBroadcaster.compute) and the
+# message checks are shared with the other joint-state nodes; re-exported here.
+from cw1_ros.joint_states import (DUPLICATE, EMPTY, INVALID, LENGTH, MISSING, NO_TIME, REPEATED,
+                                  SKIP_KINDS, UNNAMED, JointStateReader, Skip, Warnings,
+                                  check_joint_names, queue_size_param)
 
 __all__ = ["Skip", "SKIP_KINDS", "EMPTY", "UNNAMED", "LENGTH", "DUPLICATE", "MISSING", "INVALID",
            "REPEATED", "NO_TIME", "FkineBroadcaster", "main"]
-
-#: Why a message was skipped: ``kind`` is one of SKIP_KINDS, ``detail`` a sentence.
-Skip = namedtuple("Skip", "kind detail")
-
-# The kinds of skipped message (the order of the checks in FkineBroadcaster.compute).
-
-EMPTY = "empty"
-UNNAMED = "no names"
-LENGTH = "length mismatch"
-DUPLICATE = "duplicate names"
-MISSING = "missing joints"
-INVALID = "invalid position"
-REPEATED = "repeated stamp"
-NO_TIME = "no time"
-SKIP_KINDS = (EMPTY, UNNAMED, LENGTH, DUPLICATE, MISSING, INVALID, REPEATED, NO_TIME)
 
 # What tf2 listeners (tf2 0.7) do when the stamps jump back; logged with each jump.
 _BACKWARDS_EFFECT = (
@@ -120,15 +106,7 @@ class FkineBroadcaster:
         n = len(model.joint_names)
         if joint_names is None:
             joint_names = model.joint_names
-        if isinstance(joint_names, str) or not isinstance(joint_names, (list, tuple)) \
-                or not all(isinstance(s, str) and s for s in joint_names):
-            raise ValueError(f"joint_names must be a list of non-empty strings, got {joint_names!r}")
-        joint_names = tuple(joint_names)
-        if len(joint_names) != n:
-            raise ValueError(f"joint_names must name the model's {n} joints, got "
-                             f"{len(joint_names)}: {list(joint_names)}")
-        if len(set(joint_names)) != n:
-            raise ValueError(f"joint_names must be distinct, got {list(joint_names)}")
+        joint_names = check_joint_names(joint_names, n)
         base_frame = _check_frame_id(base_frame, "base_frame")
         if not isinstance(frame_prefix, str):
             raise ValueError(f"frame_prefix must be a string, got {frame_prefix!r}")
@@ -136,29 +114,23 @@ class FkineBroadcaster:
                              for i in range(1, n + 1))
         if base_frame in child_frames:
             raise ValueError(f"base_frame {base_frame!r} is also one of the child frames")
-        if isinstance(warn_period, bool) or not isinstance(warn_period, (int, float)) \
-                or not math.isfinite(warn_period) or warn_period < 0:
-            raise ValueError(f"warn_period must be a finite number of seconds >= 0, got {warn_period!r}")
+        warnings = Warnings(warn_period)
 
         self.model = model
         self.joint_names = joint_names
         self.base_frame = base_frame
         self.child_frames = child_frames
         self.allow_unnamed = bool(allow_unnamed)
-        self.warn_period = float(warn_period)
+        self.warn_period = warnings.period
         #: (previous stamp, new stamp) when the last compute() went back in time, else None.
         self.backward_jump = None
-        self._n = n
         self._clock = rospy.Time.now if clock is None else clock
         self._broadcaster = None
         self._lock = threading.Lock()   # rospy runs one callback thread per publisher connection
-        # The last name list seen, and what it gives: a position getter, or why it is unusable.
-        self._names = None
-        self._getter = None
-        self._names_skip = None
+        self._reader = JointStateReader(joint_names, allow_unnamed)
+        self._read = self._reader.read
         self._last_stamp = None
-        # Warnings: kind -> [time of the last one (time.monotonic), events since then].
-        self._warned = {}
+        self._warnings = warnings
         # One TransformStamped per frame, reused: per message only the stamp and values change.
         self._transforms = []
         for child in child_frames:
@@ -170,30 +142,6 @@ class FkineBroadcaster:
                        for t in self._transforms]
 
     # -- the per-message logic (no master needed) ---------------------------------------------
-
-    def _index_names(self, names):
-        """Cache the name -> position index mapping of a new name list (or why it is unusable)."""
-        self._names = names[:]
-        self._getter = None
-        self._names_skip = None
-        index = {}
-        duplicates = set()
-        for i, name in enumerate(names):
-            if name in index:
-                duplicates.add(name)
-            index[name] = i
-        if duplicates:
-            self._names_skip = Skip(DUPLICATE, f"joint names listed more than once: {sorted(duplicates)}")
-            return
-        missing = [name for name in self.joint_names if name not in index]
-        if missing:
-            self._names_skip = Skip(MISSING, f"no position for {missing} (names: {list(names)})")
-            return
-        idx = [index[name] for name in self.joint_names]
-        if len(idx) == 1:       # itemgetter of one index returns the item, not a tuple
-            self._getter = lambda positions, i=idx[0]: (positions[i],)
-        else:
-            self._getter = itemgetter(*idx)
 
     def compute(self, msg):
         """The transforms for one sensor_msgs/JointState, or why it is skipped.
@@ -207,26 +155,9 @@ class FkineBroadcaster:
         Not thread-safe (``callback`` serialises calls).
         """
         self.backward_jump = None
-        names = msg.name
-        positions = msg.position
-        if names:
-            if len(positions) != len(names):
-                return None, Skip(LENGTH, f"{len(names)} names but {len(positions)} positions")
-            if names != self._names:
-                self._index_names(names)
-            if self._getter is None:
-                return None, self._names_skip
-            q = self._getter(positions)
-        elif positions:
-            if not self.allow_unnamed:
-                return None, Skip(UNNAMED, f"{len(positions)} positions without joint names "
-                                           "(~allow_unnamed takes them in ~joint_names order)")
-            if len(positions) != self._n:
-                return None, Skip(LENGTH, f"{len(positions)} positions without names, "
-                                          f"expected exactly {self._n}")
-            q = positions
-        else:
-            return None, Skip(EMPTY, "no joint names and no positions")
+        q, skip = self._read(msg)     # the layout checks and the arm joints by name
+        if skip is not None:
+            return None, skip
         stamp = msg.header.stamp
         if stamp.is_zero():
             stamp = self._clock()
@@ -253,15 +184,7 @@ class FkineBroadcaster:
 
     def _warn(self, kind, text):
         """rospy.logwarn for `kind` at most once per warn_period, counting the events in between."""
-        now = time.monotonic()
-        entry = self._warned.get(kind)
-        if entry is None:
-            entry = self._warned[kind] = [-math.inf, 0]
-        entry[1] += 1
-        if now - entry[0] >= self.warn_period:
-            more = f" [{entry[1]} such events since the last report]" if entry[1] > 1 else ""
-            entry[0], entry[1] = now, 0
-            rospy.logwarn("%s%s", text, more)
+        self._warnings.warn(kind, text)
 
     def callback(self, msg):
         """Subscriber callback: compute, then one sendTransform, or a throttled warning."""
@@ -301,9 +224,7 @@ def _read_params(default_model):
         name = rospy.get_param("~model", default_model)
         model = get_model(name)
         what = f"model {name}"
-    queue_size = rospy.get_param("~queue_size", 100)
-    if isinstance(queue_size, bool) or not isinstance(queue_size, int) or queue_size < 1:
-        raise ValueError(f"~queue_size must be an integer >= 1, got {queue_size!r}")
+    queue_size = queue_size_param()
     allow_unnamed = rospy.get_param("~allow_unnamed", False)
     if not isinstance(allow_unnamed, bool):
         raise ValueError(f"~allow_unnamed must be true or false, got {allow_unnamed!r}")

@@ -146,7 +146,7 @@ def ranges(numbers):
 class Plan:
     """The seeded message sequence and what each message must produce."""
 
-    def __init__(self, model, count, seed, t0, malformed_fraction):
+    def __init__(self, model, count, seed, t0, malformed_fraction, largest_stamp=True):
         self.model = model
         self.rng = np.random.default_rng(seed)
         self.t0 = t0
@@ -156,7 +156,7 @@ class Plan:
         last = None                 # stamp of the previous valid message (None: zero stamp)
         for i in range(count):
             stamp = self._stamp(i)
-            if i == count // 2:
+            if i == count // 2 and largest_stamp:
                 variant = "largest stamp"
             elif self.rng.random() >= malformed_fraction:
                 variant = VALID[self.rng.integers(len(VALID))]
@@ -266,7 +266,9 @@ class FloodTest(unittest.TestCase):
         wait_until(lambda: pub.get_num_connections() >= 1, 30, "a subscriber")
         msg = JointState(name=list(self.model.joint_names), position=[0.0] * self.model.n)
         msg.header.stamp.secs = -1
-        with self.assertRaisesRegex(rospy.ROSSerializationException, "argument out of range"):
+        # what matters is that rospy refuses it; the wording is struct's and differs between
+        # Python releases ("argument out of range", "'I' format requires 0 <= number <= ...")
+        with self.assertRaises(rospy.ROSSerializationException):
             pub.publish(msg)
         sub.unregister()
 
