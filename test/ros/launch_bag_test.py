@@ -31,26 +31,13 @@ import rostest
 import tf2_ros
 from tf2_msgs.msg import TFMessage
 
+from support import pose
+
 PKG = "cw1"
 BASE = "base_link"
 FRAMES = ("A1", "A2", "A3", "A4", "A5")
 EE = "arm_link_ee"
 RSP_LAST_MOVING = "arm_link_5"      # robot_state_publisher's last joint-driven frame
-
-
-def quat_matrix(q):
-    """Rotation matrix of a geometry_msgs quaternion (x, y, z, w), written out here."""
-    x, y, z, w = q.x, q.y, q.z, q.w
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
-
-
-def pose(transform):
-    t = transform.translation
-    return np.array([t.x, t.y, t.z]), quat_matrix(transform.rotation)
 
 
 class LaunchBagTest(unittest.TestCase):

@@ -20,7 +20,7 @@ from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
 
 from cw1.models import YOUBOT_5D
-from support import handshake
+from support import handshake, pose
 
 PKG = "cw1"
 BASE = "base_link"
@@ -28,15 +28,6 @@ FRAMES = ("A1", "A2", "A3", "A4", "A5")
 EE = "arm_link_ee"
 NAMES = list(YOUBOT_5D.joint_names) + ["gripper_finger_joint_l", "gripper_finger_joint_r"]
 TOL = 1e-6
-
-
-def quat_matrix(q):
-    x, y, z, w = q.x, q.y, q.z, q.w
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
 
 
 class LaunchLiveTest(unittest.TestCase):
@@ -106,7 +97,7 @@ class LaunchLiveTest(unittest.TestCase):
             p5 = np.array([a5.translation.x, a5.translation.y, a5.translation.z])
             pe = np.array([ee.translation.x, ee.translation.y, ee.translation.z])
             self.assertLess(np.linalg.norm(p5 - pe), TOL, f"q = {q}")
-            self.assertLess(np.abs(quat_matrix(a5.rotation) - quat_matrix(ee.rotation)).max(), TOL)
+            self.assertLess(np.abs(pose(a5)[1] - pose(ee)[1]).max(), TOL)
 
     def test_no_sixth_frame(self):
         self.assertTrue(self.buffer._frameExists("A5"))

@@ -48,7 +48,7 @@ from tf2_msgs.msg import TFMessage
 
 from cw1.models import JOINT_NAMES, YOUBOT_5D, readings_5b
 from rviz_smoke_test import start_xvfb, stop
-from support import child_env, node_pid
+from support import child_env, node_pid, pose
 
 PKG = "cw1"
 BASE = "base_link"
@@ -61,21 +61,6 @@ SLIDER_STEPS = 10000                    # joint_state_publisher_gui's slider RAN
 MOVING = JOINT_NAMES + ("gripper_finger_joint_l", "gripper_finger_joint_r")
 FINGER_RANGE = (0.0, 0.0115)
 SLIDERS_YAML = Path(__file__).resolve().parents[2] / "launch" / "sliders.yaml"
-
-
-def quat_matrix(q):
-    """Rotation matrix of a geometry_msgs quaternion (x, y, z, w), written out here."""
-    x, y, z, w = q.x, q.y, q.z, q.w
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
-
-
-def pose(transform):
-    t = transform.translation
-    return np.array([t.x, t.y, t.z]), quat_matrix(transform.rotation)
 
 
 class LaunchSlidersTest(unittest.TestCase):

@@ -107,3 +107,9 @@ def transform_to_array(t):
     r, p = t.rotation, t.translation
     return kdl_frame_to_array(PyKDL.Frame(PyKDL.Rotation.Quaternion(r.x, r.y, r.z, r.w),
                                           PyKDL.Vector(p.x, p.y, p.z)))
+
+
+def pose(t):
+    """geometry_msgs/Transform -> (position (3,), rotation matrix (3, 3)) as numpy arrays."""
+    T = transform_to_array(t)
+    return T[:3, 3], T[:3, :3]
