@@ -119,7 +119,12 @@ class RvizSmokeTest(unittest.TestCase):
             env.pop(key, None)
         log = open(self.log_path, "wb")
         self.addCleanup(log.close)
-        type(self).rviz = subprocess.Popen([found[0], "-d", self.config, f"__name:={NODE}"], env=env,
+        # rosconsole writes INFO to stdout, which C stdio block-buffers into a file whatever
+        # ROSCONSOLE_STDOUT_LINE_BUFFERED says on some releases: stdbuf makes it line-buffered
+        stdbuf = shutil.which("stdbuf")
+        self.assertIsNotNone(stdbuf, "stdbuf not found (Debian package coreutils)")
+        type(self).rviz = subprocess.Popen([stdbuf, "-oL", "-eL", found[0], "-d", self.config,
+                                            f"__name:={NODE}"], env=env,
                                            stdout=log, stderr=subprocess.STDOUT, cwd=self.tmp,
                                            start_new_session=True)
         deadline = time.monotonic() + self.startup_timeout
