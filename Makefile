@@ -1,4 +1,4 @@
-# cw1 — one entry point for setup, demo, tests and benchmarks on Debian 12.
+# cw1 — one entry point for setup, demo, tests and benchmarks on Debian 12 and 13.
 #   make setup   install what is missing (apt, venv), build the catkin workspace
 #   make demo    the main job: the youBot demo, headless, on the bundled bag
 #   make test    setup, then every pytest and rostest test (non-zero on any failure)
@@ -11,16 +11,12 @@ SYS_PY  := /usr/bin/python3
 VENV    := $(ROOT)/.venv
 WS      ?= $(ROOT)/build/catkin_ws
 SUDO    := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
-# Debian's ROS 1 and the tools around it.
-APT_PKGS := ros-core-dev python3-rospy python3-tf2-ros python3-tf2-geometry-msgs \
-	python3-rosbag python3-rostest ros-message-generation catkin rosbash \
-	ros-std-msgs ros-geometry-msgs ros-sensor-msgs rviz ros-robot-state-publisher \
-	tf2-tools liburdfdom-tools python3-pykdl python3-numpy python3-scipy \
-	python3-matplotlib python3-pil python3-yaml python3-venv python3-pip graphviz xvfb
+# Debian's ROS 1 and the tools around it: one list, with what each package is for.
+APT_PKGS := $(shell sed 's/\#.*//' $(ROOT)/debian-packages.txt | awk 'NF { print $$1 }')
 # catkin and every node must see Debian's Python, whatever pyenv puts on PATH.
 CLEAN_PATH := /usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin
 
-.PHONY: help setup apt venv build demo test pytest rostest bench clean
+.PHONY: help setup apt venv build demo test pytest rostest bench docs clean
 
 help:
 	@sed -n '2,6p' Makefile | sed 's/^# *//'
@@ -33,8 +29,10 @@ apt:
 	if [ -n "$$missing" ]; then \
 	  echo "apt: installing" $$missing; \
 	  $(SUDO) apt-get update -qq && \
-	  DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq $$missing >/dev/null; \
+	  $(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null \
+	  || { echo "apt: installing failed"; exit 1; }; \
 	else echo "apt: all $(words $(APT_PKGS)) packages present"; fi
+	@env -u PYTHONPATH PATH=$(CLEAN_PATH) $(SYS_PY) scripts/check_deps.py
 
 venv: $(VENV)/.requirements.stamp
 
@@ -85,6 +83,10 @@ rostest:
 
 bench: setup
 	@. ./env.sh && for b in scripts/bench/bench_*.py; do python $$b || exit 1; done
+
+# The benchmark tables of docs/performance.md from bench/*.json, the pictures of docs/ from demo/.
+docs:
+	@$(SYS_PY) scripts/make_docs.py
 
 clean:
 	rm -rf $(WS) demo bench

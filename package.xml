@@ -18,23 +18,43 @@
   <build_export_depend>message_runtime</build_export_depend>
   <exec_depend>message_runtime</exec_depend>
 
-  <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
   <depend>sensor_msgs</depend>
+  <depend>std_msgs</depend>
 
-  <exec_depend>rospy</exec_depend>
-  <exec_depend>tf2_ros</exec_depend>
-  <exec_depend>tf2_msgs</exec_depend>
-  <exec_depend>rosbag</exec_depend>
-  <exec_depend>robot_state_publisher</exec_depend>
-  <exec_depend>rviz</exec_depend>
-  <exec_depend>tf2_tools</exec_depend>
+  <!-- the nodes, the launch files and the tools (scripts/) -->
+  <exec_depend>joint_state_publisher_gui</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>robot_state_publisher</exec_depend>
+  <exec_depend>rosbag</exec_depend>
+  <exec_depend>roslaunch</exec_depend>
+  <exec_depend>roslib</exec_depend>
+  <exec_depend>rospy</exec_depend>
+  <exec_depend>rosservice</exec_depend>
+  <exec_depend>rviz</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
+  <exec_depend>tf2_ros</exec_depend>
+  <exec_depend>urdfdom_py</exec_depend>
+  <exec_depend>xacro</exec_depend>
+  <!-- scripts/demo.py (make demo) and scripts/make_bag.py -->
+  <exec_depend>genpy</exec_depend>
+  <exec_depend>graphviz</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-pil</exec_depend>
+  <exec_depend>rosgraph</exec_depend>
+  <exec_depend>tf2_tools</exec_depend>
+  <exec_depend>xvfb</exec_depend>
 
-  <test_depend>rostest</test_depend>
+  <!-- test/unit (pytest), test/ros (rostest) -->
+  <test_depend>liburdfdom-tools</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
+  <test_depend>python3-mpmath</test_depend>
   <test_depend>python3-pykdl</test_depend>
+  <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-rospkg</test_depend>
   <test_depend>python3-scipy</test_depend>
+  <test_depend>rosgraph_msgs</test_depend>
+  <test_depend>rostest</test_depend>
+  <test_depend>xdotool</test_depend>
 </package>

@@ -17,17 +17,22 @@ _ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def _ensure_imports():
-    """Make cw1 importable from a source checkout; if urdf_parser_py is missing (Debian's
-    /usr/bin/python3 has no package for it) re-run under the project venv, which has it."""
-    if os.path.isdir(os.path.join(_ROOT, "cw1")) and _ROOT not in sys.path:
+    """Make cw1 importable from a source checkout (in a catkin devel or install space it is on
+    PYTHONPATH already); if urdf_parser_py is missing (Debian's /usr/bin/python3 has no package for
+    it) re-run under a Python that has it: the checkout's .venv, else the active virtualenv."""
+    if os.path.isfile(os.path.join(_ROOT, "cw1", "__init__.py")) and _ROOT not in sys.path:
         sys.path.insert(0, _ROOT)
     try:
         import urdf_parser_py  # noqa: F401
     except ImportError:
-        venv_python = os.path.join(_ROOT, ".venv", "bin", "python")
-        if os.path.isfile(venv_python) and os.path.abspath(sys.executable) != os.path.abspath(venv_python):
-            os.execv(venv_python, [venv_python, os.path.abspath(__file__)] + sys.argv[1:])
-        sys.stderr.write("urdf_to_dh: the Python package urdf_parser_py (PyPI: urdfdom-py) is missing\n")
+        # Only from outside a venv: a venv without it is the user's choice, to be reported.
+        for prefix in (os.path.join(_ROOT, ".venv"), os.environ.get("VIRTUAL_ENV")):
+            venv_python = os.path.join(prefix, "bin", "python") if prefix else ""
+            if sys.prefix == sys.base_prefix and os.path.isfile(venv_python):
+                os.execv(venv_python, [venv_python, os.path.abspath(__file__)] + sys.argv[1:])
+        sys.stderr.write("urdf_to_dh: the Python package urdf_parser_py (PyPI: urdfdom-py) is missing: "
+                         "pip install urdfdom-py xacro into a venv made with --system-site-packages "
+                         "from /usr/bin/python3, and activate it\n")
         sys.exit(2)
 
 
