@@ -37,12 +37,12 @@ catkin_install_python(PROGRAMS
 )
 
 # The user tools. Tools of a source checkout are not executable and not installed: the
-# benchmarks and the soak harness (scripts/bench/, `make bench`), the Makefile's helpers
-# (check_deps.py, test_summary.py) and the fresh-Debian check (fresh_debian.sh).
+# benchmarks and the soak harness (scripts/bench/, `make bench`), the demo and the bag writer
+# (demo.py, make_bag.py: `make demo` and `python scripts/make_bag.py` write into the checkout's
+# demo/ and data/), the Makefile's helpers (check_deps.py, test_summary.py, make_docs.py) and
+# the fresh-Debian check (fresh_debian.sh).
 catkin_install_python(PROGRAMS
   scripts/check_submission.py
-  scripts/demo.py
-  scripts/make_bag.py
   scripts/urdf_to_dh.py
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )

@@ -3,6 +3,7 @@
 #   make demo    the main job: the youBot demo, headless, on the bundled bag
 #   make test    setup, then every pytest and rostest test (non-zero on any failure)
 #   make bench   the benchmarks (figures, no pass/fail)
+#   make docs    the generated tables and pictures of docs/, from bench/ and demo/
 SHELL := /bin/bash
 .DEFAULT_GOAL := help
 

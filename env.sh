@@ -23,6 +23,7 @@ VIRTUAL_ENV_DISABLE_PROMPT=1 source "$_cw1_root/.venv/bin/activate"
 # the user chose otherwise (set ROS_IP / ROS_HOSTNAME / ROS_MASTER_URI first).
 if [ -z "${ROS_IP:-}" ] && [ -z "${ROS_HOSTNAME:-}" ]; then
   export ROS_IP=127.0.0.1
+  unset ROS_IPV6    # rospy would bind ::1, which the loopback master URI below cannot reach
 fi
 export ROS_MASTER_URI="${_cw1_master_uri:-http://127.0.0.1:11311}"
 export CW1_ROOT="$_cw1_root"

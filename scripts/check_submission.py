@@ -11,24 +11,22 @@ import os
 import sys
 
 _ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+_CHECKOUT = _ROOT if os.path.isfile(os.path.join(_ROOT, "cw1", "__init__.py")) else None
+# A source checkout without a sourced workspace: the library and the adapters from the tree
+# (appended: a sourced devel or install space, whose cw1 also holds the generated srv, keeps
+# precedence).
+if _CHECKOUT:
+    sys.path += [_CHECKOUT, os.path.join(_CHECKOUT, "src")]
 
 
 def _ensure_imports():
-    """Make cw1 and cw1_ros importable from a bare source checkout (after a sourced workspace's,
-    whose cw1 also holds the generated srv modules); if urdf_parser_py is missing
-    (Debian's /usr/bin/python3 has no package for it; the 5d reference needs it) re-run under the
-    project venv, which has it."""
-    try:
-        import cw1_ros.checker  # noqa: F401  (a sourced workspace: cw1 with its generated srv)
-    except ImportError:
-        if os.path.isdir(os.path.join(_ROOT, "cw1")):
-            sys.path += [_ROOT, os.path.join(_ROOT, "src")]
-    try:
-        import urdf_parser_py  # noqa: F401
-    except ImportError:
-        venv_python = os.path.join(_ROOT, ".venv", "bin", "python")
-        if os.path.isfile(venv_python) and os.path.abspath(sys.executable) != os.path.abspath(venv_python):
-            os.execv(venv_python, [venv_python, os.path.abspath(__file__)] + sys.argv[1:])
+    """urdf_parser_py (the 5d reference needs it): re-run under a venv that has it, if one is there.
+
+    Without it the checker still runs; --q5d then exits 2 with the reason.
+    """
+    from cw1_ros.pypi import rerun_in_venv
+
+    rerun_in_venv("urdf_parser_py", _CHECKOUT)
 
 
 if __name__ == "__main__":

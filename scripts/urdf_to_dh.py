@@ -14,25 +14,20 @@ import os
 import sys
 
 _ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+_CHECKOUT = _ROOT if os.path.isfile(os.path.join(_ROOT, "cw1", "__init__.py")) else None
+# A source checkout without a sourced workspace: the library and the adapters from the tree
+# (appended: a sourced devel or install space keeps precedence).
+if _CHECKOUT:
+    sys.path += [_CHECKOUT, os.path.join(_CHECKOUT, "src")]
 
 
 def _ensure_imports():
-    """Make cw1 importable from a source checkout (in a catkin devel or install space it is on
-    PYTHONPATH already); if urdf_parser_py is missing (Debian's /usr/bin/python3 has no package for
-    it) re-run under a Python that has it: the checkout's .venv, else the active virtualenv."""
-    if os.path.isfile(os.path.join(_ROOT, "cw1", "__init__.py")) and _ROOT not in sys.path:
-        sys.path.insert(0, _ROOT)
-    try:
-        import urdf_parser_py  # noqa: F401
-    except ImportError:
-        # Only from outside a venv: a venv without it is the user's choice, to be reported.
-        for prefix in (os.path.join(_ROOT, ".venv"), os.environ.get("VIRTUAL_ENV")):
-            venv_python = os.path.join(prefix, "bin", "python") if prefix else ""
-            if sys.prefix == sys.base_prefix and os.path.isfile(venv_python):
-                os.execv(venv_python, [venv_python, os.path.abspath(__file__)] + sys.argv[1:])
-        sys.stderr.write("urdf_to_dh: the Python package urdf_parser_py (PyPI: urdfdom-py) is missing: "
-                         "pip install urdfdom-py xacro into a venv made with --system-site-packages "
-                         "from /usr/bin/python3, and activate it\n")
+    """urdf_parser_py (PyPI urdfdom-py) for the URDF; re-run under a venv that has it, else exit 2."""
+    from cw1_ros.pypi import has_module, missing_hint, rerun_in_venv
+
+    rerun_in_venv("urdf_parser_py", _CHECKOUT)
+    if not has_module("urdf_parser_py"):
+        sys.stderr.write("urdf_to_dh: " + missing_hint("urdf_parser_py", "urdfdom-py") + "\n")
         sys.exit(2)
 
 
