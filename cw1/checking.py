@@ -442,14 +442,19 @@ def judge_zyx(q, answer, tiny: bool = False) -> Verdict:
         return Verdict(False, err, expected,
                        "outside the Z-Y-X ranges (x, z in [-pi, pi], y in [-pi/2, pi/2])")
     if tiny:
-        size = max(float(np.linalg.norm(expected)), 1e-300)
-        rel = float(np.linalg.norm(np.subtract((x, y, z), expected))) / size
-        if rel > TINY_REL_TOL:
-            return Verdict(False, rel, expected, "relative error %.3g of a tiny rotation" % rel)
-        return Verdict(True, rel, expected, precise=rel <= PRECISION_TOL)
+        return _judge_tiny((x, y, z), expected)
     if err > ROT_TOL:
         return Verdict(False, err, expected, "R(answer) differs from R(q) by %.3g" % err)
     return Verdict(True, err, expected, precise=err <= PRECISION_TOL)
+
+
+def _judge_tiny(answer, expected) -> Verdict:
+    """A tiny rotation's three numbers, judged by their error relative to the expected ones."""
+    size = max(float(np.linalg.norm(expected)), 1e-300)
+    rel = float(np.linalg.norm(np.subtract(answer, expected))) / size
+    if rel > TINY_REL_TOL:
+        return Verdict(False, rel, expected, "relative error %.3g of a tiny rotation" % rel)
+    return Verdict(True, rel, expected, precise=rel <= PRECISION_TOL)
 
 
 def judge_rotvec(q, answer, tiny: bool = False) -> Verdict:
@@ -463,11 +468,7 @@ def judge_rotvec(q, answer, tiny: bool = False) -> Verdict:
     if theta > _PI + RANGE_SLACK:
         return Verdict(False, err, expected, "theta = |v| = %.6g > pi" % theta)
     if tiny:
-        size = max(float(np.linalg.norm(expected)), 1e-300)
-        rel = float(np.linalg.norm(v - expected)) / size
-        if rel > TINY_REL_TOL:
-            return Verdict(False, rel, expected, "relative error %.3g of a tiny rotation" % rel)
-        return Verdict(True, rel, expected, precise=rel <= PRECISION_TOL)
+        return _judge_tiny(v, expected)
     if err > ROT_TOL:
         return Verdict(False, err, expected, "exp(answer) differs from R(q) by %.3g" % err)
     return Verdict(True, err, expected, precise=err <= PRECISION_TOL)
