@@ -27,9 +27,7 @@ checks:
 Private parameters: ~launch (file name in the package's launch/), ~robot_topic, ~fkine_topic,
 ~ee_position_tolerance, ~ee_rotation_tolerance, ~stamps (int, 5), ~startup_timeout (s, 60).
 """
-import os
 import shutil
-import signal
 import subprocess
 import tempfile
 import threading
@@ -47,8 +45,7 @@ from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
 
 from cw1.models import JOINT_NAMES, YOUBOT_5D, readings_5b
-from rviz_smoke_test import start_xvfb, stop
-from support import child_env, node_pid, pose
+from support import display_env, node_pid, pose, start_xvfb, stop, stop_roslaunch
 
 PKG = "cw1"
 BASE = "base_link"
@@ -89,14 +86,8 @@ class LaunchSlidersTest(unittest.TestCase):
                                              queue_size=100))
         cls.xlog = open(Path(cls.tmp) / "xvfb.log", "wb")
         cls.xvfb, cls.display = start_xvfb(cls.xlog)
-        runtime = Path(cls.tmp) / "runtime"
-        runtime.mkdir(mode=0o700)
         # the caller's display, namespace, log format and Qt settings are not the test's
-        cls.env = child_env(DISPLAY=cls.display, LIBGL_ALWAYS_SOFTWARE="1",
-                            XDG_RUNTIME_DIR=str(runtime), QT_QPA_PLATFORM="xcb")
-        for key in ("WAYLAND_DISPLAY", "XAUTHORITY", "QT_QPA_PLATFORMTHEME", "QT_SCALE_FACTOR",
-                    "QT_PLUGIN_PATH"):
-            cls.env.pop(key, None)
+        cls.env = display_env(cls.display, cls.tmp)
         cls.log_path = Path(cls.tmp) / "roslaunch.log"
         cls.log = open(cls.log_path, "wb")
         cls.roslaunch = subprocess.Popen(
@@ -109,13 +100,7 @@ class LaunchSlidersTest(unittest.TestCase):
         for sub in cls.subs:
             sub.unregister()
         cls.listener.unregister()
-        if cls.roslaunch is not None and cls.roslaunch.poll() is None:
-            cls.roslaunch.send_signal(signal.SIGINT)
-            try:
-                cls.roslaunch.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                os.killpg(cls.roslaunch.pid, signal.SIGKILL)
-                cls.roslaunch.wait(timeout=5)
+        stop_roslaunch(cls.roslaunch)
         stop(cls.xvfb)
         cls.log.close()
         cls.xlog.close()

@@ -32,9 +32,7 @@ Private parameters: ~launch, ~launch_args (str), ~model ("5b"/"5d"), ~fkine_node
 ~startup_timeout (s, 60).
 """
 import math
-import os
 import shutil
-import signal
 import subprocess
 import sys
 import tempfile
@@ -56,8 +54,8 @@ from tf2_msgs.msg import TFMessage
 
 from cw1.models import MODELS
 from reliability_fkine_flood_test import Plan, kdl_frames
-from rviz_smoke_test import start_xvfb, stop
-from support import child_env, kdl_frame_to_array, node_pid, transform_to_array, wait_until
+from support import (display_env, kdl_frame_to_array, node_pid, start_xvfb, stop, stop_roslaunch,
+                     transform_to_array, wait_until)
 
 PKG = "cw1"
 BASE = "base_link"
@@ -128,14 +126,8 @@ class LaunchTfTest(unittest.TestCase):
         cls.tmp = tempfile.mkdtemp(prefix="cw1_launch_tf_")
         cls.xlog = open(Path(cls.tmp) / "xvfb.log", "wb")
         cls.xvfb, display = start_xvfb(cls.xlog)
-        runtime = Path(cls.tmp) / "runtime"
-        runtime.mkdir(mode=0o700)
         # the caller's display, namespace, log format and Qt settings are not the test's
-        env = child_env(DISPLAY=display, LIBGL_ALWAYS_SOFTWARE="1", XDG_RUNTIME_DIR=str(runtime),
-                        QT_QPA_PLATFORM="xcb")
-        for key in ("WAYLAND_DISPLAY", "XAUTHORITY", "QT_QPA_PLATFORMTHEME", "QT_SCALE_FACTOR",
-                    "QT_PLUGIN_PATH"):
-            env.pop(key, None)
+        env = display_env(display, cls.tmp)
         cls.log_path = Path(cls.tmp) / "roslaunch.log"
         cls.log = open(cls.log_path, "wb")
         cls.nodes = subprocess.run([shutil.which("roslaunch"), "--nodes", PKG, cls.launch, *cls.args],
@@ -149,13 +141,7 @@ class LaunchTfTest(unittest.TestCase):
     def tearDownClass(cls):
         for sub in cls.subs:
             sub.unregister()
-        if cls.roslaunch.poll() is None:
-            cls.roslaunch.send_signal(signal.SIGINT)
-            try:
-                cls.roslaunch.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                os.killpg(cls.roslaunch.pid, signal.SIGKILL)
-                cls.roslaunch.wait(timeout=5)
+        stop_roslaunch(cls.roslaunch)
         stop(cls.xvfb)
         cls.log.close()
         cls.xlog.close()

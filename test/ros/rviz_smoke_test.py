@@ -13,7 +13,6 @@ Private parameters: ~config (path of the .rviz file), ~watch (s, 10), ~startup_t
 """
 import os
 import re
-import select
 import shutil
 import subprocess
 import tempfile
@@ -26,46 +25,12 @@ import roslib.packages
 import rospy
 import rostest
 
-from support import child_env
+from support import display_env, start_xvfb, stop
 
 PKG = "cw1"
 NODE = "rviz_smoke"
 BAD = ("[ERROR]", "[FATAL]")
 INFO_LINE = re.compile(r"\[ INFO\] \[[0-9.]+\]: rviz version ")
-
-
-def start_xvfb(log):
-    """Start Xvfb on a display it picks; returns (Popen, ":N")."""
-    rfd, wfd = os.pipe()
-    proc = subprocess.Popen(["Xvfb", "-displayfd", str(wfd), "-screen", "0", "1280x800x24",
-                             "-nolisten", "tcp", "-noreset"], pass_fds=(wfd,), stdout=log,
-                            stderr=subprocess.STDOUT, start_new_session=True)
-    os.close(wfd)
-    number = b""
-    deadline = time.monotonic() + 20
-    try:
-        while not number.endswith(b"\n") and time.monotonic() < deadline:
-            ready, _, _ = select.select([rfd], [], [], deadline - time.monotonic())
-            chunk = os.read(rfd, 16) if ready else b""
-            if not chunk:
-                break
-            number += chunk
-    finally:
-        os.close(rfd)
-    if not number.endswith(b"\n"):
-        proc.kill()
-        raise AssertionError(f"Xvfb did not report a display number (status {proc.poll()})")
-    return proc, ":" + number.decode().strip()
-
-
-def stop(proc):
-    if proc is not None and proc.poll() is None:
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=5)
 
 
 class RvizSmokeTest(unittest.TestCase):
@@ -107,16 +72,10 @@ class RvizSmokeTest(unittest.TestCase):
         xlog = open(Path(self.tmp) / "xvfb.log", "wb")
         self.addCleanup(xlog.close)
         type(self).xvfb, display = start_xvfb(xlog)
-        runtime = Path(self.tmp) / "runtime"
-        runtime.mkdir(mode=0o700)
         # the log is judged by its severity markers: the format is set here, not taken from the
         # caller (a ROSCONSOLE_FORMAT without ${severity} would make the check vacuous)
         # rviz joins the launch's namespace (where robot_description is), as a node of it would
-        env = child_env(DISPLAY=display, LIBGL_ALWAYS_SOFTWARE="1", XDG_RUNTIME_DIR=str(runtime),
-                        QT_QPA_PLATFORM="xcb", ROS_NAMESPACE=rospy.get_namespace())
-        for key in ("WAYLAND_DISPLAY", "XAUTHORITY", "QT_QPA_PLATFORMTHEME", "QT_SCALE_FACTOR",
-                    "QT_PLUGIN_PATH"):
-            env.pop(key, None)
+        env = display_env(display, self.tmp, ROS_NAMESPACE=rospy.get_namespace())
         log = open(self.log_path, "wb")
         self.addCleanup(log.close)
         # rosconsole writes INFO to stdout, which C stdio block-buffers into a file whatever

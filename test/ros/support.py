@@ -8,12 +8,17 @@ with a fresh stamp, until one of them has come all the way back; only then does
 a test start sending the messages it checks.
 
 child_env: the environment for a process a test starts itself (a node before its master, rviz,
-the soak harness), independent of what the caller's shell had set.
+the soak harness), independent of what the caller's shell had set; display_env the same for a
+program on the test's own Xvfb (start_xvfb).
 """
 import math
 import os
+import select
+import signal
+import subprocess
 import time
 import xmlrpc.client
+from pathlib import Path
 
 import numpy as np
 import PyKDL
@@ -113,3 +118,67 @@ def pose(t):
     """geometry_msgs/Transform -> (position (3,), rotation matrix (3, 3)) as numpy arrays."""
     T = transform_to_array(t)
     return T[:3, 3], T[:3, :3]
+
+
+def start_xvfb(log):
+    """Start Xvfb on a display it picks; returns (Popen, ":N")."""
+    rfd, wfd = os.pipe()
+    proc = subprocess.Popen(["Xvfb", "-displayfd", str(wfd), "-screen", "0", "1280x800x24",
+                             "-nolisten", "tcp", "-noreset"], pass_fds=(wfd,), stdout=log,
+                            stderr=subprocess.STDOUT, start_new_session=True)
+    os.close(wfd)
+    number = b""
+    deadline = time.monotonic() + 20
+    try:
+        while not number.endswith(b"\n") and time.monotonic() < deadline:
+            ready, _, _ = select.select([rfd], [], [], deadline - time.monotonic())
+            chunk = os.read(rfd, 16) if ready else b""
+            if not chunk:
+                break
+            number += chunk
+    finally:
+        os.close(rfd)
+    if not number.endswith(b"\n"):
+        proc.kill()
+        raise AssertionError(f"Xvfb did not report a display number (status {proc.poll()})")
+    return proc, ":" + number.decode().strip()
+
+
+def stop(proc):
+    if proc is not None and proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=5)
+
+
+#: Variables of the caller's desktop session that would send a Qt program elsewhere than Xvfb.
+DESKTOP_ONLY = ("WAYLAND_DISPLAY", "XAUTHORITY", "QT_QPA_PLATFORMTHEME", "QT_SCALE_FACTOR",
+                "QT_PLUGIN_PATH")
+
+
+def display_env(display, tmp, **overrides):
+    """child_env for a program on the test's Xvfb `display`: software OpenGL, Qt on X11, a
+    runtime folder of its own under `tmp`, none of the caller's desktop settings."""
+    runtime = Path(tmp) / "runtime"
+    runtime.mkdir(mode=0o700, exist_ok=True)
+    env = child_env(DISPLAY=display, LIBGL_ALWAYS_SOFTWARE="1", XDG_RUNTIME_DIR=str(runtime),
+                    QT_QPA_PLATFORM="xcb", **overrides)
+    for key in DESKTOP_ONLY:
+        env.pop(key, None)
+    return env
+
+
+def stop_roslaunch(proc):
+    """End a roslaunch started with start_new_session=True: SIGINT (it stops its nodes), then
+    SIGKILL to its whole process group after 20 s."""
+    if proc is None or proc.poll() is not None:
+        return
+    proc.send_signal(signal.SIGINT)
+    try:
+        proc.wait(timeout=20)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=5)
