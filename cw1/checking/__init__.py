@@ -1,0 +1,21 @@
+"""Grading a coursework-1 submission: what an answer must satisfy (pure Python + numpy, no ROS).
+
+The ROS side (:mod:`cw1_ros.checker`) asks a submission's services and reads its tf frames; this
+package decides whether the answers are right, the way a marker would: by what an answer means,
+not by the digits of one convention.
+
+* :mod:`.results`: statuses, a failing case, a check;
+* :mod:`.layout`: which fields of a service request or response hold the values;
+* :mod:`.q4`: the rotation services (cases, judges, the usual mistakes);
+* :mod:`.q5`: the tf frames of 5b and 5d (readings, reference arm, levels (a) and (b)).
+
+Every public name of the modules is also a name of this package (``from cw1 import checking as
+ck; ck.grade_5b``).
+"""
+from .results import *  # noqa: F401,F403
+from .layout import *  # noqa: F401,F403
+from .q4 import *  # noqa: F401,F403
+from .q5 import *  # noqa: F401,F403
+from . import layout, q4, q5, results
+
+__all__ = results.__all__ + layout.__all__ + q4.__all__ + q5.__all__
