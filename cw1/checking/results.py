@@ -1,15 +1,29 @@
-"""Results of a check: statuses, one failing case, one check (pure Python, no ROS)."""
+"""Results of a check: statuses, one failing case, one check, one part (pure Python, no ROS).
+
+A check run grades *parts* (:data:`PARTS`): the three rotation services of Q4 and the two frame
+sets of Q5.  Each part holds its checks (:class:`Check`, one JUnit test case each) and has a
+verdict (:attr:`PartResult.verdict`): ``pass`` when no check failed or errored, ``fail``
+otherwise, ``missing`` when the part was expected and not found.  :meth:`PartResult.to_json`
+gives the part in the checker's ``--json`` result (docs/checking.md, "Machine-readable result").
+"""
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import List
+from typing import Dict, List
 
 import numpy as np
 
-__all__ = ["PASS", "FAIL", "ADVICE", "ERROR", "Failure", "Check", "format_numbers"]
+__all__ = ["PASS", "FAIL", "ADVICE", "ERROR", "PARTS", "PART_LABELS", "Failure", "Check", "PartResult",
+           "format_numbers"]
 
 PASS, FAIL, ADVICE, ERROR = "PASS", "FAIL", "ADVICE", "ERROR"
+
+#: The parts a submission is graded on, in report order (the keys of the --json result).
+PARTS = ("q4_zyx", "q4_rodrigues", "q4_rotmat", "q5b", "q5d")
+#: How the report names each part.
+PART_LABELS = {"q4_zyx": "Q4 quat2zyx", "q4_rodrigues": "Q4 quat2rodrigues", "q4_rotmat": "Q4 rotmat2quat",
+               "q5b": "Q5b", "q5d": "Q5d"}
 
 
 def format_numbers(values, digits=6) -> str:
@@ -55,4 +69,46 @@ class Check:
     diagnosis: str = ""
     details: List[str] = field(default_factory=list)
     cases: int = 0
+
+
+
+@dataclass
+class PartResult:
+    """One part of the submission and its checks.
+
+    key: one of :data:`PARTS`; expected: the part was asked for (an option, or a started node
+    that answers it); names: the service or frame names found ([] when not found); checks: its
+    checks in report order; why_missing: when expected and not found, why (a process's first
+    error, or what was looked for).
+    """
+
+    key: str
+    expected: bool = False
+    names: List[str] = field(default_factory=list)
+    checks: List[Check] = field(default_factory=list)
+    why_missing: str = ""
+
+    @property
+    def label(self) -> str:
+        return PART_LABELS.get(self.key, self.key)
+
+    @property
+    def found(self) -> bool:
+        return bool(self.names)
+
+    @property
+    def verdict(self) -> str:
+        """"missing" (expected, not found), "fail" (a check failed or errored) or "pass"."""
+        if self.expected and not self.found:
+            return "missing"
+        if any(c.status in (FAIL, ERROR) for c in self.checks):
+            return "fail"
+        return "pass"
+
+    def to_json(self) -> Dict:
+        """{"part", "verdict", "names", "checks": [{"name", "status", "detail", "cause"}]}
+        (statuses in lower case)."""
+        return {"part": self.key, "verdict": self.verdict, "names": list(self.names),
+                "checks": [{"name": c.name, "status": c.status.lower(), "detail": c.summary,
+                            "cause": c.diagnosis} for c in self.checks]}
 
