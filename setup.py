@@ -3,6 +3,6 @@ from catkin_pkg.python_setup import generate_distutils_setup
 from setuptools import setup
 
 setup(**generate_distutils_setup(
-    packages=["cw1", "cw1_ros"],
+    packages=["cw1", "cw1.checking", "cw1_ros", "cw1_ros.checker"],
     package_dir={"cw1": "cw1", "cw1_ros": "src/cw1_ros"},
 ))
