@@ -1,0 +1,196 @@
+"""What a check run writes: the stdout table, JUnit XML, the Markdown report and the JSON result.
+
+Free of ROS: everything here works on a :class:`CheckRun` (parts with their checks, the started
+processes with their first errors, the errors that stopped the check).  The JSON schema is
+documented in docs/checking.md ("Machine-readable result").
+"""
+import json
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from typing import Dict, List
+
+from cw1 import checking as ck
+
+__all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_CANNOT", "SCHEMA", "CheckRun", "ProcessInfo", "format_table",
+           "write_junit", "write_report", "write_json"]
+
+EXIT_OK, EXIT_FAILED, EXIT_CANNOT = 0, 1, 2
+SCHEMA = 1
+
+
+@dataclass
+class ProcessInfo:
+    """A started command: how it ended (``exit`` None while the checker stopped it running) and
+    its first error in words; log: where its output is kept ("" when not kept)."""
+
+    command: str
+    exit: object = None
+    first_error: str = ""
+    log: str = ""
+    ended_early: bool = False
+
+    def to_json(self) -> Dict:
+        return {"command": self.command, "exit": self.exit, "first_error": self.first_error,
+                "log": self.log or None}
+
+
+@dataclass
+class CheckRun:
+    """The outcome of one check: parts in report order, processes, errors (the check could not
+    be made: the reasons), the command line, its duration and the checker's version."""
+
+    parts: List[ck.PartResult] = field(default_factory=list)
+    processes: List[ProcessInfo] = field(default_factory=list)
+    errors: List[str] = field(default_factory=list)
+    command: str = ""
+    elapsed: float = 0.0
+    version: str = ""
+    logs: str = ""
+
+    @property
+    def checks(self) -> List[ck.Check]:
+        return [c for p in self.parts for c in p.checks]
+
+    @property
+    def exit_status(self) -> int:
+        """2 when the check could not be made (an error, a check that could not be checked),
+        1 when a check failed or an expected part is missing, else 0."""
+        if self.errors or any(c.status == ck.ERROR for c in self.checks):
+            return EXIT_CANNOT
+        if any(p.verdict != "pass" for p in self.parts):
+            return EXIT_FAILED
+        return EXIT_OK
+
+    def counts(self) -> Dict[str, int]:
+        return {s: sum(1 for c in self.checks if c.status == s) for s in (ck.PASS, ck.FAIL, ck.ADVICE, ck.ERROR)}
+
+    def summary_line(self) -> str:
+        n = self.counts()
+        missing = [p.label for p in self.parts if p.verdict == "missing"]
+        text = "%d checks: %d passed, %d failed, %d advice, %d could not be checked" % (
+            len(self.checks), n[ck.PASS], n[ck.FAIL], n[ck.ADVICE], n[ck.ERROR])
+        if missing:
+            text += "; missing: %s" % ", ".join(missing)
+        return text
+
+
+def format_table(run: CheckRun) -> str:
+    """The stdout table: one row per check, its cause under a row that is not PASS."""
+    checks = run.checks
+    w_part = max([4] + [len(c.part) for c in checks])
+    w_name = max([5] + [len(c.name) for c in checks])
+    lines = ["%-*s  %-*s  %-6s  %s" % (w_part, "PART", w_name, "CHECK", "STATUS", "DETAIL")]
+    for c in checks:
+        lines.append("%-*s  %-*s  %-6s  %s" % (w_part, c.part, w_name, c.name, c.status, c.summary))
+        if c.diagnosis and c.status != ck.PASS:
+            lines.append("%*s  -> %s" % (w_part + w_name + 10, "", c.diagnosis))
+    for p in run.parts:
+        lines.append("%-*s  verdict: %s" % (w_part, p.label, p.verdict.upper()))
+    for e in run.errors:
+        lines.append("could not check: %s" % e)
+    lines.append(run.summary_line())
+    if run.logs:
+        lines.append("logs of the started processes: %s" % run.logs)
+    return "\n".join(lines)
+
+
+def write_junit(path: str, run: CheckRun):
+    """JUnit XML: one testcase per check (FAIL -> <failure>, ERROR -> <error>, advice in
+    <system-out> of a passing test case; a missing part has its failed checks), one error
+    test case per reason the check could not be made."""
+    n = run.counts()
+    suite = ET.Element("testsuite", name="check_submission", tests=str(len(run.checks) + len(run.errors)),
+                       failures=str(n[ck.FAIL]), errors=str(n[ck.ERROR] + len(run.errors)),
+                       skipped="0", time="%.3f" % run.elapsed)
+    for c in run.checks:
+        case = ET.SubElement(suite, "testcase", classname=c.part.replace(" ", "_"), name=c.name, time="0")
+        body = "\n".join([c.summary] + ([c.diagnosis] if c.diagnosis else []) + c.details +
+                         ["%s: given %s, answer %s, expected %s, %s %s" % (f.label, f.given, f.answer, f.expected,
+                                                                           f.error, f.note) for f in c.failures])
+        if c.status == ck.FAIL:
+            ET.SubElement(case, "failure", message=c.summary, type="FAIL").text = body
+        elif c.status == ck.ERROR:
+            ET.SubElement(case, "error", message=c.summary, type="ERROR").text = body
+        elif c.status == ck.ADVICE:
+            ET.SubElement(case, "system-out").text = "ADVICE: " + body
+    for e in run.errors:
+        case = ET.SubElement(suite, "testcase", classname="checker", name="setup", time="0")
+        ET.SubElement(case, "error", message=e, type="ERROR").text = e
+    root = ET.Element("testsuites")
+    root.append(suite)
+    ET.ElementTree(root).write(path, encoding="utf-8", xml_declaration=True)
+
+
+def _md(text) -> str:
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def write_report(path: str, run: CheckRun):
+    """Markdown: the verdict of each part, the table of checks, the feedback to paste (failures
+    with their causes, then advice), the failing cases, the processes, the tolerances."""
+    out = ["# Coursework 1 check", ""]
+    if run.command:
+        out += ["Command: `%s`" % run.command, ""]
+    out += [run.summary_line() + ".", "", "| part | verdict | found as |", "|---|---|---|"]
+    for p in run.parts:
+        out.append("| %s | %s | %s |" % (_md(p.label), p.verdict, _md(", ".join(p.names) or "-")))
+    out += ["", "| part | check | status | detail |", "|---|---|---|---|"]
+    for c in run.checks:
+        out.append("| %s | %s | %s | %s |" % (_md(c.part), _md(c.name), c.status, _md(c.summary)))
+    out += ["", "## Feedback", ""]
+    bad = [c for c in run.checks if c.status in (ck.FAIL, ck.ERROR)]
+    if not bad and not run.errors:
+        out.append("Every check passed.")
+    for e in run.errors:
+        out.append("- **The check could not be made**: %s." % e.rstrip("."))
+    for c in bad:
+        out.append("- **%s, %s**: %s%s" % (c.part, c.name, c.summary,
+                                          (". Likely cause: %s." % c.diagnosis.rstrip(".")) if c.diagnosis else ""))
+    advice = [c for c in run.checks if c.status == ck.ADVICE]
+    if advice:
+        out += ["", "Advice (not counted as failures):", ""]
+        for c in advice:
+            out.append("- %s, %s: %s%s" % (c.part, c.name, c.summary,
+                                          (" (%s)" % c.diagnosis.rstrip(".")) if c.diagnosis else ""))
+    failing = [c for c in run.checks if c.failures or (c.status != ck.PASS and c.details)]
+    if failing:
+        out += ["", "## Failing cases", ""]
+    for c in failing:
+        out += ["### %s: %s (%s)" % (c.part, c.name, c.status), ""]
+        if c.diagnosis:
+            out += ["Likely cause: %s." % c.diagnosis.rstrip("."), ""]
+        if c.failures:
+            out += ["| case | input | answer | expected | error | note |", "|---|---|---|---|---|---|"]
+            for f in c.failures:
+                out.append("| %s | %s | %s | %s | %s | %s |" % tuple(_md(v) for v in (
+                    f.label, f.given, f.answer, f.expected, f.error, f.note)))
+            out.append("")
+        if c.details:
+            out += ["Worst errors:", ""] + ["- %s" % d for d in c.details] + [""]
+    if run.processes:
+        out += ["", "## Processes", "", "| command | how it ended | first error |", "|---|---|---|"]
+        for p in run.processes:
+            ended = ("exit %s" % p.exit if p.exit is not None else "stopped by the checker") \
+                if p.ended_early or p.exit is not None else "stopped by the checker"
+            out.append("| `%s` | %s | %s |" % (_md(p.command), ended, _md(p.first_error or "-")))
+        if run.logs:
+            out += ["", "Logs: `%s`" % run.logs]
+    out += ["", "## Tolerances", "",
+            "- Q4: |R(answer) - R(q)| <= %g per matrix entry; advice beyond %g; angle ranges with %g slack "
+            "(float32 fields: their rounding); tiny angles relative %g; rotmat2quat | |q| - 1 | <= %g." % (
+                ck.ROT_TOL, ck.PRECISION_TOL, ck.RANGE_SLACK, ck.TINY_REL_TOL, ck.UNIT_TOL),
+            "- Q5: positions %g m, angles %g rad." % (ck.POS_TOL, ck.ANG_TOL), ""]
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write("\n".join(out))
+
+
+def write_json(path: str, run: CheckRun):
+    """The machine-readable result (schema :data:`SCHEMA`, docs/checking.md)."""
+    data = {"schema": SCHEMA, "checker_version": run.version, "command": run.command,
+            "exit_status": run.exit_status, "elapsed_s": round(run.elapsed, 3),
+            "parts": [p.to_json() for p in run.parts],
+            "processes": [p.to_json() for p in run.processes],
+            "errors": list(run.errors)}
+    with open(path, "w", encoding="utf-8") as fh:
+        json.dump(data, fh, indent=1, allow_nan=False)
+        fh.write("\n")

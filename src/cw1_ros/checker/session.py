@@ -1,0 +1,448 @@
+"""One check, start to end: start the submission, find its parts, grade them, stop everything.
+
+:func:`run_check` never raises for anything a submission does: what goes wrong becomes a check
+(FAIL, with its cause) or, when the check cannot be made at all, an error of the
+:class:`~cw1_ros.checker.report.CheckRun` (exit status 2).  SIGINT, SIGTERM and SIGHUP stop the
+check the same way as its end does (every started process tree ended, the report written with
+what was graded).
+"""
+import os
+import shutil
+import signal
+import tempfile
+import threading
+import time
+import traceback
+from typing import Dict, List, Optional
+from urllib.parse import urlparse
+
+import numpy as np
+
+from cw1 import checking as ck
+from cw1.checking import logs
+from cw1.models import JOINT_NAMES, YOUBOT_5D
+
+from . import robust
+from .common import CannotCheck, Interrupted, NODE_NAME, ignored_node, master_online, node_pid, \
+    node_program, package_path, poll, system_state
+from .processes import Command, Processes
+from .q4 import SERVICES, ServiceFinder, grade_service
+from .q5 import FrameSet, Q5Run, assign_questions, find_sets
+from .report import CheckRun, ProcessInfo
+from .tf import JointStateSender, TfRecorder
+from .version import checker_version
+
+__all__ = ["run_check", "Session"]
+
+PROBE_PERIOD = 0.2
+# After the expected parts are found: a moment more for what comes up beside them.
+AFTER_FOUND = 0.3
+# Nothing expected: how long nothing new must turn up before the check starts.
+SETTLE_UNEXPECTED = 1.5
+Q4_KEYS = tuple(s[0] for s in SERVICES)
+
+
+def _bag_paths(pkg):
+    """(label, (N, 5)) arm readings of the bundled bags (by joint name)."""
+    out = []
+    try:
+        import rosbag
+    except ImportError:
+        return out
+    for name in ("youbot_5b.bag", "youbot_5d.bag"):
+        path = os.path.join(pkg, "data", name)
+        if not os.path.isfile(path):
+            continue
+        rows = []
+        try:
+            with rosbag.Bag(path) as bag:
+                for _, msg, _ in bag.read_messages(topics=["/joint_states"]):
+                    idx = {n: k for k, n in enumerate(msg.name)}
+                    if all(j in idx for j in JOINT_NAMES):
+                        rows.append([msg.position[idx[j]] for j in JOINT_NAMES])
+        except Exception:       # an unreadable bag only costs its readings
+            continue
+        if rows:
+            out.append(("bag %s" % name, np.array(rows)))
+    return out
+
+
+class Session:
+    """The state of one check (see the module doc)."""
+
+    def __init__(self, options, processes: Processes, run: CheckRun):
+        self.opts, self.procs, self.run = options, processes, run
+        self.expected = options.expected()          # {key: why}
+        self.results: Dict[str, ck.PartResult] = {}
+        self.services = {}
+        self.sets: List[FrameSet] = []
+        self._known_sets = {}
+        self._programs = {}
+        self.arm = None
+        self.arm_error = ""
+        self.rec = self.sender = self.q5 = None
+        self.ros_up = False
+        self._arm_thread = None
+
+    # --- starting ----------------------------------------------------------------------------
+    def start(self):
+        opts = self.opts
+        import rosgraph
+        uri = rosgraph.get_master_uri()
+        if not master_online():
+            if opts.runs and not opts.launches:
+                port = urlparse(uri).port or 11311
+                self.procs.start(Command("roscore -p %d" % port, ("roscore", "-p", str(port)), "roscore"))
+            elif not opts.launches:
+                raise CannotCheck("no ROS master at %s: start roscore and the submission's nodes, or give "
+                                  "--launch / --run" % uri)
+        for cmd in opts.launches:
+            self.procs.start(cmd)
+        if not poll(master_online, opts.wait, 0.1):
+            raise CannotCheck("no ROS master at %s came up within %g s" % (uri, opts.wait))
+        for cmd in opts.runs:
+            self.procs.start(cmd)
+        if not self.expected or "q5b" in self.expected or "q5d" in self.expected:
+            self._arm_thread = threading.Thread(target=self._load_arm, daemon=True)
+            self._arm_thread.start()
+        import rospy
+        rospy.init_node(NODE_NAME, anonymous=True, disable_signals=True, log_level=rospy.ERROR)
+        self.ros_up = True
+        self.rec = TfRecorder()
+        self.sender = JointStateSender(opts.joint_states, self.rec)
+        self.q5 = Q5Run(self.rec, self.sender, opts.base_frame, opts.timeout)
+
+    def _load_arm(self):
+        thread = self._arm_thread
+        if thread is not None and thread is not threading.current_thread():
+            thread.join()
+        if self.arm is not None or self.arm_error:
+            return
+        urdf = self.opts.urdf or os.path.join(package_path(), "urdf", "youbot_arm.urdf.xacro")
+        try:
+            self.arm = ck.reference_arm(urdf)
+        except Exception as exc:        # xacro and urdf_parser_py raise several kinds
+            self.arm_error = "cannot read the reference URDF %s: %s: %s" % (urdf, type(exc).__name__, exc)
+
+    # --- who is who --------------------------------------------------------------------------
+    def program_of(self, node):
+        if node not in self._programs:
+            self._programs[node] = node_program(node)
+        return self._programs[node]
+
+    def proc_of(self, node):
+        """The started process that runs ``node`` (its rosrun, or the only roslaunch), or None."""
+        p = self.procs.by_node_name(node)
+        if p is None:
+            launches = [q for q in self.procs.items if q.command.kind == "launch"]
+            p = launches[0] if len(launches) == 1 else None
+        return p
+
+    def command_parts(self, node):
+        p = self.procs.by_node_name(node)
+        return p.command.parts if p is not None else ()
+
+    def procs_for(self, key):
+        part = "q4" if key in ("q4_zyx", "q4_rodrigues") else key
+        return [p for p in self.procs.items if part in p.command.parts]
+
+    def dead(self, key) -> bool:
+        """Every command expected to answer ``key`` ended by itself."""
+        procs = self.procs_for(key)
+        return bool(procs) and all(p.exited_early for p in procs)
+
+    def node_alive(self, node) -> bool:
+        p = self.procs.by_node_name(node)
+        if p is not None:
+            return p.running
+        return node_pid(node) is not None
+
+    def node_error(self, node) -> str:
+        p = self.proc_of(node)
+        if p is None:
+            return ""
+        if p.exited_early:
+            return "%s (%s)" % (p.first_error() or "no error in its log", p.exit_words())
+        errors = logs.callback_errors(p.text())
+        return _callback_text(errors)
+
+    # --- discovery ---------------------------------------------------------------------------
+    def discover(self):
+        opts = self.opts
+        t0 = time.monotonic()
+        deadline = t0 + opts.wait
+        finder = ServiceFinder({key: getattr(opts, attr) for key, _, attr, _, _ in SERVICES})
+        self.finder = finder
+        wanted = [k[1:] for k in ("q5b", "q5d") if k in self.expected]
+        last_probe, last_change, prev, all_found_at = 0.0, t0, set(), None
+        while True:
+            now = time.monotonic()
+            for p in self.procs.items:
+                p.poll()
+            pubs, subs, srvs = system_state()
+            self.publishers = pubs
+            self.services = finder.scan(srvs)
+            listeners = [n for n in subs.get(self.sender.topic, []) if not ignored_node(n)]
+            if listeners and now - last_probe >= PROBE_PERIOD:
+                self.q5.probe()
+                last_probe = now
+            sets = find_sets(self.rec, opts.base_frame, self._known_sets, self.program_of)
+            if any(fs.question is None for fs in sets):
+                self._load_arm()
+                assign_questions(sets, dict(opts.patterns), self.command_parts, wanted, self.arm,
+                                 opts.base_frame, self.rec)
+            found = set(self.services) | {fs.key for fs in sets if fs.key}
+            if found != prev:
+                last_change, prev = now, found
+            pending = [k for k in self.expected if k not in found and not self.dead(k)]
+            if self.expected and not pending:
+                all_found_at = all_found_at or now
+                if now - all_found_at >= AFTER_FOUND:
+                    break
+            if not self.expected:
+                if found and now - last_change >= SETTLE_UNEXPECTED:
+                    break
+                if not found and not opts.commands and now - t0 >= min(opts.wait, 3.0):
+                    break
+            if now >= deadline:
+                break
+            time.sleep(0.05)
+        self.sets = self._choose_sets([fs for fs in self._known_sets.values() if fs is not None and fs.key])
+        if self.sets:
+            self.q5.learn(self.sets)
+
+    def _choose_sets(self, sets):
+        """One frame set per question: the one the options, the node's file or a command name
+        first (sets are sorted by how they were told), the others left out."""
+        order = ("the --frames option", "its node's program", "the command", "the template's", "where", "the only")
+        chosen = {}
+        for fs in sorted(sets, key=lambda s: ([i for i, w in enumerate(order) if s.how.startswith(w)] or [9])[0]):
+            chosen.setdefault(fs.key, fs)
+        return [chosen[k] for k in ("q5b", "q5d") if k in chosen]
+
+    # --- grading -----------------------------------------------------------------------------
+    def grade_q4(self):
+        for key in Q4_KEYS:
+            found = self.services.get(key)
+            if found is None:
+                continue
+            node = found.node
+            checks = grade_service(found, self.opts.seed, self.opts.timeout,
+                                   lambda node=node: self._handler_errors(node))
+            self.results[key] = ck.PartResult(key, key in self.expected, [found.name], checks)
+
+    def _handler_errors(self, node):
+        p = self.proc_of(node)
+        return logs.callback_errors(p.text()) if p is not None else None
+
+    def grade_q5(self):
+        if not self.sets:
+            return
+        if any(fs.question == "5d" for fs in self.sets):
+            self._load_arm()
+        if self.arm_error and any(fs.question == "5d" for fs in self.sets):
+            for fs in [s for s in self.sets if s.question == "5d"]:
+                self.results["q5d"] = ck.PartResult("q5d", "q5d" in self.expected, list(fs.frames),
+                                                    [ck.Check(fs.label(), "reference", ck.ERROR, self.arm_error)])
+            self.sets = [s for s in self.sets if s.question != "5d"]
+            if not self.sets:
+                return
+        arm = self.arm
+        lower, upper = (arm.chain.lower, arm.chain.upper) if arm is not None else (YOUBOT_5D.lower, YOUBOT_5D.upper)
+        readings = ck.kinematics_readings(lower, upper, _bag_paths(package_path()), seed=self.opts.seed, arm=arm)
+        for label, q in readings:
+            self.q5.reading(self.sets, label, q)
+            if all(not self.node_alive(fs.publisher) for fs in self.sets):
+                break
+        live = robust.Liveness(lambda fs: self.node_alive(fs.publisher), lambda fs: self.node_error(fs.publisher))
+        for fs in self.sets:
+            self.results[fs.key] = ck.PartResult(fs.key, fs.key in self.expected, list(fs.frames),
+                                                 self._kinematics(fs, arm))
+        by_name = robust.joints_by_name(self.q5, self.sets, self.opts.seed, live)
+        good = next((q for _, q, F in self.sets[0].obs if F is not None), readings[0][1])
+        unusable = robust.unusable_joint_states(self.q5, self.sets, good, live,
+                                                lambda fs: self.node_error(fs.publisher))
+        half = robust.half_turn_frames(self.q5, self.sets, arm, live)
+        others = [n for n in self.publishers.get(self.sender.topic, []) if not ignored_node(n)]
+        for fs in self.sets:
+            rows = [by_name[fs], robust.stamps(fs), robust.messages_per_reading(fs), unusable[fs], half[fs]]
+            if others:
+                rows.append(ck.Check(fs.label(), "other joint_states publishers", ck.ADVICE,
+                                     "%s also publish %s: their joint states mix with the checker's"
+                                     % (", ".join(others), self.sender.topic),
+                                     diagnosis="start the submission without joint_state_publisher"))
+            rows.append(self._process_row(fs))
+            self.results[fs.key].checks += rows
+
+    def _kinematics(self, fs: FrameSet, arm) -> List[ck.Check]:
+        label = fs.label()
+        names = ", ".join(fs.frames)
+        checks = [ck.Check(label, "frames found", ck.PASS, "%s -> %s, published by %s (%s as Q%s by %s)"
+                           % (self.opts.base_frame, names, fs.publisher, fs.program or "?", fs.question, fs.how))]
+        template = ck.TEMPLATE_FRAMES[fs.question]
+        if fs.pattern != template:
+            checks.append(ck.Check(label, "frame names", ck.ADVICE, "frames named %s; the template names them %s"
+                                   % (fs.pattern.replace("{i}", "1..5"), template.replace("{i}", "1..5"))))
+        home = fs.home[:, :3, 3] if fs.home is not None and np.all(np.isfinite(fs.home[:, :3, 3])) else None
+        missing = [lb for lb, _, F in fs.obs if F is None]
+        if fs.question == "5b":
+            graded = ck.grade_5b(label, fs.obs, home=home)
+        else:
+            graded = ck.grade_5d(label, arm, fs.obs, home=home)
+        notes = ck.diagnose_frames(fs.question, fs.obs, arm, home=home)
+        for c in graded:
+            if c.status != ck.PASS and notes:
+                c.diagnosis = "; ".join(notes)
+        checks += graded[:1]
+        if missing:
+            checks.append(ck.Check(label, "frames for every reading", ck.FAIL,
+                                   "%d of %d readings got no frames (first: %s)" % (len(missing), len(fs.obs), missing[0]),
+                                   diagnosis=self.node_error(fs.publisher)))
+        return checks + graded[1:]
+
+    def _process_row(self, fs):
+        label = fs.label()
+        p = self.proc_of(fs.publisher)
+        if self.node_alive(fs.publisher):
+            return ck.Check(label, "process", ck.PASS, "%s still running at the end of the check" % fs.publisher)
+        text = self.node_error(fs.publisher)
+        what = p.command.text if p is not None else fs.publisher
+        return ck.Check(label, "process", ck.FAIL, "%s ended while it was being checked" % what, diagnosis=text)
+
+    # --- the end -----------------------------------------------------------------------------
+    def missing_parts(self):
+        """A PartResult for each expected part that was not found, saying why."""
+        for key, why in self.expected.items():
+            if key in self.results:
+                continue
+            label = ck.PART_LABELS[key]
+            procs = self.procs_for(key)
+            dead = [p for p in procs if p.exited_early]
+            checks = []
+            if key in Q4_KEYS:
+                seen = sorted(n for n in system_state()[2] if not n.endswith(("get_loggers", "set_logger_level")))
+                unload = ", ".join("%s (%s)" % kv for kv in sorted(self.finder.unloadable.items())) \
+                    if getattr(self, "finder", None) else ""
+                detail = "no service for %s (looked at %s and at every service by its srv type) within %g s" % (
+                    label, getattr(self.opts, dict((s[0], s[2]) for s in SERVICES)[key]), self.opts.wait)
+                detail += "; services seen: %s" % (", ".join(seen) or "none")
+                if unload:
+                    detail += "; srv types that could not be loaded: %s" % unload
+                checks.append(ck.Check(label, "service", ck.FAIL, detail))
+            else:
+                seen = self.rec.frames_of() if self.rec is not None else {}
+                frames = sorted("%s (from %s)" % (f, pub) for pub, fr in seen.items() for f in fr)[:20]
+                detail = "no five frames <prefix>1..5 under %s for Q%s within %g s of joint states (%d sent); " \
+                         "frames seen: %s" % (self.opts.base_frame, key[1:], self.opts.wait,
+                                               self.sender.count if self.sender else 0, ", ".join(frames) or "none")
+                cause = ""
+                for p in procs:
+                    if not p.exited_early:
+                        cause = _callback_text(logs.callback_errors(p.text()))
+                checks.append(ck.Check(label, "frames found", ck.FAIL, detail, diagnosis=cause))
+            for p in dead:
+                checks.append(ck.Check(label, "process", ck.FAIL,
+                                       "%s ended (%s) before its part was found" % (p.command.text, p.exit_words()),
+                                       diagnosis=p.first_error()))
+            self.results[key] = ck.PartResult(key, True, [], checks,
+                                              why_missing="; ".join([c.diagnosis or c.summary for c in checks]))
+
+    def shutdown(self):
+        if self.ros_up:
+            try:
+                import rospy
+                self.rec.close()
+                rospy.signal_shutdown("check_submission done")
+            except Exception:       # rospy may already be down
+                pass
+        self.procs.stop()
+
+
+def _callback_text(errors) -> str:
+    if not errors:
+        return ""
+    describe = getattr(errors, "describe", None)
+    return describe() if callable(describe) else str(errors)
+
+
+def _install_signals():
+    state = {"hit": False}
+
+    def handler(signum, frame):
+        if state["hit"]:
+            return
+        state["hit"] = True
+        raise Interrupted(signal.Signals(signum).name)
+
+    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    return old, state
+
+
+def run_check(options) -> CheckRun:
+    """Run one check (see the module doc); the CheckRun it made."""
+    started = time.monotonic()
+    run = CheckRun(command=options.command_line, version=checker_version())
+    base_dir = tempfile.mkdtemp(prefix="check_submission_")
+    old, state = _install_signals()
+    procs = None
+    session = None
+    try:
+        try:
+            procs = Processes(base_dir)
+            session = Session(options, procs, run)
+            session.start()
+            session.discover()
+            session.grade_q4()
+            session.grade_q5()
+        except CannotCheck as exc:
+            run.errors.append(str(exc))
+        except Interrupted as exc:
+            run.errors.append("interrupted by %s: the parts not graded yet are reported missing" % exc)
+        except Exception as exc:        # the checker's own fault: report it, never a traceback only
+            traceback.print_exc()
+            run.errors.append("internal error of the checker: %s: %s" % (type(exc).__name__, exc))
+        finally:
+            state["hit"] = True         # from here on a second signal does not cut the clean-up short
+            if session is not None:
+                session.shutdown()
+            elif procs is not None:
+                procs.stop()
+        if session is not None:
+            session.missing_parts()
+            run.parts = [session.results[k] for k in ck.PARTS if k in session.results]
+        run.processes = [ProcessInfo(p.command.text, p.returncode if p.exited_early else None,
+                                     p.first_error() if p.exited_early else "", "", p.exited_early)
+                         for p in (procs.items if procs else []) if p.command.kind != "roscore" or p.exited_early]
+        _keep_logs(options, run, procs, base_dir)
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+        run.elapsed = time.monotonic() - started
+    return run
+
+
+def _keep_logs(options, run: CheckRun, procs: Optional[Processes], base_dir: str):
+    """Logs stay when something failed: copied to --logs, or kept in the check's folder; the
+    folder is removed otherwise."""
+    failed = run.errors or any(p.verdict != "pass" for p in run.parts)
+    if failed and procs is not None and procs.items:
+        if options.logs:
+            os.makedirs(options.logs, exist_ok=True)
+            for p, info in zip([p for p in procs.items if p.command.kind != "roscore" or p.exited_early],
+                               run.processes):
+                if os.path.exists(p.log):
+                    dest = os.path.join(options.logs, os.path.basename(p.log))
+                    shutil.copyfile(p.log, dest)
+                    info.log = dest
+            run.logs = options.logs
+            shutil.rmtree(base_dir, ignore_errors=True)
+        else:
+            for sub in os.listdir(base_dir):
+                if sub != "logs":
+                    shutil.rmtree(os.path.join(base_dir, sub), ignore_errors=True)
+            run.logs = os.path.join(base_dir, "logs")
+            for p, info in zip([p for p in procs.items if p.command.kind != "roscore" or p.exited_early],
+                               run.processes):
+                info.log = p.log
+    else:
+        shutil.rmtree(base_dir, ignore_errors=True)
