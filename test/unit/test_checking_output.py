@@ -1,77 +1,192 @@
-"""Tests of the ROS-free parts of cw1_ros.checker: options, exit status, table, JUnit, report.
+"""Tests of the ROS-free parts of cw1_ros.checker: options, commands, the child environment,
+exit status, table, JUnit, report and the JSON result.
 
 The parts that talk to a master are tested by test/ros/check_self.test and
 check_submissions.test.
 """
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
 import xml.etree.ElementTree as ET
 
 import pytest
 
 from cw1 import checking as ck
-from cw1_ros import checker
+from cw1_ros.checker import cli, processes
+from cw1_ros.checker.report import CheckRun, ProcessInfo, format_table, write_json, write_junit, write_report
+from cw1_ros.checker.version import checker_version
 
-CHECKS = [
-    ck.Check("Q4 /quat2zyx", "identity", ck.PASS, "1 case right"),
-    ck.Check("Q4 /quat2zyx", "pitch +-90 deg", ck.FAIL, "9 of 10 cases wrong",
+ZYX = [
+    ck.Check("Q4 quat2zyx /quat2zyx", "identity", ck.PASS, "1 case right"),
+    ck.Check("Q4 quat2zyx /quat2zyx", "pitch +-90 deg", ck.FAIL, "9 of 10 cases wrong",
              [ck.Failure("pitch +90", "(0, 0.707107, 0, 0.707107)", "service error: math domain error",
                          "(0, 1.5708, 0)", "no answer", "asin past +-1")],
              diagnosis="asin of an argument past +-1"),
-    ck.Check("Q5b A{i}", "5b model (b)", ck.ADVICE, "frames differ | from the model"),
 ]
+B = [ck.Check("Q5b A{i}", "5b model (b)", ck.ADVICE, "frames differ | from the model")]
 
 
-def test_options():
-    args = checker.parse_args(["--q5b", "--frames", "A{i}"])
-    assert args.patterns == {"5b": "A{i}"} and args.explicit
-    args = checker.parse_args(["--frames", "5b=/B{i}", "--frames", "5d=C{i}"])
-    assert args.patterns == {"5b": "B{i}", "5d": "C{i}"} and not args.explicit
-    args = checker.parse_args(["--run", "rosrun a b", "--run", "rosrun c d", "--launch", "roslaunch e f"])
-    assert args.run == ["rosrun a b", "rosrun c d"] and args.launch == ["roslaunch e f"]
+def a_run(**kw):
+    parts = [ck.PartResult("q4_zyx", True, ["/quat2zyx"], list(ZYX)), ck.PartResult("q5b", False, ["A1"], list(B))]
+    return CheckRun(parts=parts, command="check_submission.py --q4", version="0.1.0+abc", **kw)
+
+
+def test_options_and_commands():
+    o = cli.parse_args(["--q5b", "--frames", "A{i}"])
+    assert o.patterns == (("5b", "A{i}"),) and o.expected() == {"q5b": "asked for"}
+    o = cli.parse_args(["--frames", "5b=/B{i}", "--frames", "5d=C{i}"])
+    assert dict(o.patterns) == {"5b": "B{i}", "5d": "C{i}"} and o.expected() == {}
+    o = cli.parse_args(["--run", "rosrun cw1q4 cw1q4_node.py", "--run", "q5d=rosrun pkg fk_node.py",
+                        "--run", "rosrun cw1q5 cw1q5b_node.py", "--run", "rosrun cw1q5 cw1q5b_node.py __name:=x",
+                        "--launch", "roslaunch e f.launch", "--rotmat"])
+    first, second, third, fourth = o.runs
+    assert first.argv == ("rosrun", "cw1q4", "cw1q4_node.py", "__name:=cw1q4_node") and first.parts == ("q4",)
+    assert second.parts == ("q5d",) and second.text == "rosrun pkg fk_node.py" and second.node_name == "fk_node"
+    assert third.parts == ("q5b",) and fourth.node_name == "x" and fourth.argv[-1] == "__name:=x"
+    assert o.launches[0].kind == "launch" and o.launches[0].parts == ()
+    assert set(o.expected()) == {"q4_zyx", "q4_rodrigues", "q4_rotmat", "q5b", "q5d"}
+    assert o.expected()["q5d"] == "started by rosrun pkg fk_node.py"
+    # the same file twice: two node names
+    o = cli.parse_args(["--run", "rosrun a n.py", "--run", "rosrun a n.py"])
+    assert [c.node_name for c in o.runs] == ["n", "n_2"]
+    with pytest.raises(Exception):
+        o.q4 = True                     # frozen
 
 
 @pytest.mark.parametrize("argv", [["--frames", "A"], ["--q5b", "--q5d", "--frames", "A{i}"],
-                                  ["--frames", "A{i}"], ["--timeout", "0"], ["--run", " "], ["--bogus"]])
+                                  ["--frames", "A{i}"], ["--timeout", "0"], ["--run", " "],
+                                  ["--run", "q4= "], ["--bogus"]])
 def test_bad_options_exit_2(argv, capsys):
     with pytest.raises(SystemExit) as exc:
-        checker.parse_args(argv)
+        cli.parse_args(argv)
     assert exc.value.code == 2
     assert "error" in capsys.readouterr().err
 
 
-def test_exit_status():
-    assert checker.exit_status(CHECKS[:1]) == 0
-    assert checker.exit_status([CHECKS[0], CHECKS[2]]) == 0          # advice is not a failure
-    assert checker.exit_status(CHECKS) == 1
-    assert checker.exit_status(CHECKS + [ck.Check("x", "y", ck.ERROR, "z")]) == 2
+def test_launch_file_names_its_parts(tmp_path):
+    f = tmp_path / "all.launch"
+    f.write_text('<launch>\n  <node pkg="cw1q4" type="cw1q4_node.py" name="a"/>\n'
+                 '  <node name="b" type="cw1q5d_node.py" pkg="cw1q5" output="screen"/>\n'
+                 '  <node pkg="rviz" type="rviz" name="rviz"/>\n</launch>\n')
+    cmd = processes.parse_command("roslaunch %s" % f, "launch")
+    assert cmd.parts == ("q4", "q5d")
+
+
+def test_child_environment(tmp_path):
+    env = processes.child_env(str(tmp_path), {"PATH": "/usr/bin", "ROS_MASTER_URI": "http://127.0.0.1:5",
+                                              "ROS_NAMESPACE": "/x", "SSH_AUTH_SOCK": "/s", "HOME": "/root",
+                                              "PYTHONPATH": "/p", "AWS_SECRET": "k"})
+    assert env["ROS_MASTER_URI"] == "http://127.0.0.1:5" and env["PYTHONPATH"] == "/p"
+    assert "ROS_NAMESPACE" not in env and "SSH_AUTH_SOCK" not in env and "AWS_SECRET" not in env
+    for key in ("HOME", "ROS_HOME", "ROS_LOG_DIR", "TMPDIR"):
+        assert env[key].startswith(str(tmp_path)) and os.path.isdir(env[key])
+    assert env["ROS_IP"] == "127.0.0.1"
+
+
+def test_process_tree_ends_with_the_check(tmp_path):
+    """A command whose child leaves the process group (setsid) and one that ignores SIGINT both
+    end, with their logs kept."""
+    procs = processes.Processes(str(tmp_path))
+    marker = tmp_path / "child.pid"
+    leaver = procs.start(processes.parse_command(
+        "bash -c 'setsid bash -c \"echo \\$\\$ > %s; exec sleep 300\" & sleep 300'" % marker, "run"))
+    stubborn = procs.start(processes.parse_command(
+        "%s -c \"import signal, time; signal.signal(signal.SIGINT, signal.SIG_IGN); print('up', flush=True); "
+        "time.sleep(300)\"" % sys.executable, "run"))
+    deadline = time.monotonic() + 10
+    while not (marker.exists() and marker.read_text().strip() and "up" in open(stubborn.log).read()):
+        assert time.monotonic() < deadline, "the test commands did not start"
+        time.sleep(0.02)
+    child = int(marker.read_text())
+    assert child in procs.descendants()
+    processes.NODE_GRACE, grace = 0.5, processes.NODE_GRACE
+    try:
+        procs.stop()
+    finally:
+        processes.NODE_GRACE = grace
+    assert procs.descendants() == []
+    with pytest.raises(ProcessLookupError):
+        os.kill(child, 0)
+    assert leaver.stopped_by_checker and not leaver.exited_early
+    assert stubborn.returncode == -signal.SIGTERM
+
+
+def test_a_program_that_cannot_start(tmp_path):
+    procs = processes.Processes(str(tmp_path))
+    p = procs.start(processes.parse_command("/nonexistent/program --x", "run"))
+    assert p.exited_early and p.returncode == 127
+    assert "cannot start /nonexistent/program" in p.first_error()
+
+
+def test_exit_status_and_verdicts():
+    run = a_run()
+    assert [p.verdict for p in run.parts] == ["fail", "pass"] and run.exit_status == 1
+    run.parts[0].checks = [ZYX[0]]
+    assert run.exit_status == 0
+    run.parts.append(ck.PartResult("q5d", True, [], [ck.Check("Q5d", "frames found", ck.FAIL, "no frames")]))
+    assert run.parts[-1].verdict == "missing" and run.exit_status == 1
+    run.parts[-1].checks = [ck.Check("Q5d", "reference", ck.ERROR, "cannot read")]
+    run.parts[-1].names = ["a1"]
+    assert run.exit_status == 2
+    assert a_run(errors=["no ROS master"]).exit_status == 2
 
 
 def test_table():
-    text = checker.format_table(CHECKS)
-    lines = text.splitlines()
-    assert lines[0].split() == ["PART", "CHECK", "STATUS", "DETAIL"]
-    assert "-> asin of an argument past +-1" in text
-    assert lines[-1] == "3 checks: 1 passed, 1 failed, 1 advice, 0 could not be checked"
+    text = format_table(a_run())
+    assert "Q4 quat2zyx /quat2zyx" in text and "-> asin of an argument past +-1" in text
+    assert [ln.split()[-1] for ln in text.splitlines() if "verdict:" in ln] == ["FAIL", "PASS"]
+    assert text.splitlines()[-1] == "3 checks: 1 passed, 1 failed, 1 advice, 0 could not be checked"
 
 
 def test_junit(tmp_path):
-    path = tmp_path / "j.xml"
-    checker.write_junit(str(path), CHECKS, 1.5)
+    path = tmp_path / "c.xml"
+    write_junit(str(path), a_run(errors=["no master"]))
     suite = ET.parse(path).getroot().find("testsuite")
-    assert (suite.get("tests"), suite.get("failures"), suite.get("errors")) == ("3", "1", "0")
-    cases = suite.findall("testcase")
-    assert [c.get("name") for c in cases] == ["identity", "pitch +-90 deg", "5b model (b)"]
-    assert cases[0].find("failure") is None
+    assert (suite.get("tests"), suite.get("failures"), suite.get("errors")) == ("4", "1", "1")
+    cases = list(suite.iter("testcase"))
     assert cases[1].find("failure").get("message") == "9 of 10 cases wrong"
-    assert "math domain error" in cases[1].find("failure").text
     assert cases[2].find("system-out").text.startswith("ADVICE")
+    assert cases[3].find("error") is not None
 
 
 def test_report(tmp_path):
     path = tmp_path / "r.md"
-    checker.write_report(str(path), CHECKS, "check_submission.py --q4")
+    run = a_run()
+    run.processes = [ProcessInfo("rosrun cw1q5 cw1q5d_node.py", 1, "NameError: name 'x' is not defined", "", True)]
+    write_report(str(path), run)
     text = path.read_text()
-    assert "Command: `check_submission.py --q4`" in text
-    assert "- **Q4 /quat2zyx, pitch +-90 deg**: 9 of 10 cases wrong. Likely cause: asin of an argument past +-1." in text
-    assert "| pitch +90 | (0, 0.707107, 0, 0.707107) | service error: math domain error |" in text
-    assert "frames differ \\| from the model" in text                 # table cells escape |
-    assert "## Tolerances" in text and "1e-06" in text
+    assert "## Feedback" in text and "Likely cause: asin of an argument past +-1." in text
+    assert "frames differ \\| from the model" in text      # table cells escaped
+    assert "| `rosrun cw1q5 cw1q5d_node.py` | exit 1 | NameError: name 'x' is not defined |" in text
+    assert "Every check passed." not in text
+
+
+def test_json_schema(tmp_path):
+    path = tmp_path / "r.json"
+    run = a_run(elapsed=1.23456)
+    run.processes = [ProcessInfo("rosrun a b.py", None, "", "", False)]
+    write_json(str(path), run)
+    data = json.loads(path.read_text())
+    assert set(data) == {"schema", "checker_version", "command", "exit_status", "elapsed_s", "parts", "processes",
+                         "errors"}
+    assert data["schema"] == 1 and data["exit_status"] == 1 and data["elapsed_s"] == 1.235
+    assert [p["part"] for p in data["parts"]] == ["q4_zyx", "q5b"]
+    assert data["parts"][0]["verdict"] == "fail" and data["parts"][0]["names"] == ["/quat2zyx"]
+    assert data["parts"][0]["checks"][1] == {"name": "pitch +-90 deg", "status": "fail",
+                                             "detail": "9 of 10 cases wrong",
+                                             "cause": "asin of an argument past +-1"}
+    assert data["processes"] == [{"command": "rosrun a b.py", "exit": None, "first_error": "", "log": None}]
+
+
+def test_checker_version_changes_with_the_grading_code(tmp_path):
+    v = checker_version()
+    assert v.startswith("0.") and "+" in v and len(v.split("+")[1]) == 12
+    assert checker_version() == v
+    out = subprocess.run([sys.executable, "-c", "from cw1_ros.checker.version import grade_files; "
+                          "print('\\n'.join(grade_files()))"], capture_output=True, text=True, check=True,
+                         env={"PATH": os.environ.get("PATH", ""), "PYTHONPATH": os.pathsep.join(sys.path)})
+    names = {os.path.basename(p) for p in out.stdout.split()}
+    assert {"q4.py", "q5.py", "session.py", "dh.py", "youbot_5d.bag", "youbot_arm.urdf.xacro"} <= names

@@ -49,6 +49,7 @@ class Options:
     wait: float = DEFAULT_WAIT
     seed: int = 0
     urdf: Optional[str] = None
+    verbose: bool = False
     argv: Tuple[str, ...] = ()
 
     @property
@@ -113,6 +114,7 @@ def _parser():
                    help="seconds for the master, the services and the frames to appear (default %g)" % DEFAULT_WAIT)
     p.add_argument("--seed", type=int, default=0, help="seed of the random cases (default 0)")
     p.add_argument("--urdf", metavar="FILE", help="reference URDF/xacro (default: this package's youBot xacro)")
+    p.add_argument("--verbose", action="store_true", help="print how long each phase took (stderr)")
     return p
 
 
@@ -150,7 +152,7 @@ def parse_args(argv=None) -> Options:
                    rodrigues_service=a.rodrigues_service, rotmat_service=a.rotmat_service,
                    base_frame=a.base_frame.lstrip("/"), joint_states=a.joint_states, json=a.json, report=a.report,
                    junit=a.junit, logs=a.logs, timeout=a.timeout, wait=a.wait, seed=a.seed,
-                   urdf=os.path.abspath(a.urdf) if a.urdf else None, argv=tuple(argv))
+                   urdf=os.path.abspath(a.urdf) if a.urdf else None, verbose=a.verbose, argv=tuple(argv))
 
 
 def main(argv=None) -> int:
@@ -162,6 +164,9 @@ def main(argv=None) -> int:
     print(format_table(run), flush=True)
     for e in run.errors:
         sys.stderr.write("check_submission: could not check: %s\n" % e)
+    if options.verbose:
+        sys.stderr.write("check_submission: %s; %.2f s in all\n" % (
+            ", ".join("%s %.2f s" % t for t in run.timings), run.elapsed))
     for path, write in ((options.junit, write_junit), (options.report, write_report), (options.json, write_json)):
         if path:
             write(path, run)

@@ -53,7 +53,8 @@ class Command:
     text: as given (without a ``PART=`` prefix); argv: the words run (a rosrun gets a node name
     of its own appended, ``__name:=...``, unless it has one); kind: "run", "launch" or
     "roscore"; parts: the parts its nodes answer ("q4", "q5b", "q5d"), declared with ``PART=``
-    or read from the node file's name (rosrun) or the launch file's ``<node type=...>``;
+    or read from the node file's name (rosrun) or the launch file's ``<node type=...>``
+    (declared: given with ``PART=``);
     node_name: the node name given to a rosrun command ("" otherwise); node_file: the
     program rosrun runs ("" otherwise).
     """
@@ -64,6 +65,7 @@ class Command:
     parts: Tuple[str, ...] = ()
     node_name: str = ""
     node_file: str = ""
+    declared: bool = False
 
 
 def parse_command(spec: str, kind: str, used_names=()) -> Command:
@@ -97,7 +99,7 @@ def parse_command(spec: str, kind: str, used_names=()) -> Command:
         parts = _launch_parts(argv)
     if part:
         parts = (part,)
-    return Command(spec.strip(), tuple(argv), kind, parts, node_name, node_file)
+    return Command(spec.strip(), tuple(argv), kind, parts, node_name, node_file, declared=bool(part))
 
 
 def _launch_parts(argv) -> Tuple[str, ...]:
@@ -260,8 +262,8 @@ class Processes:
         """End every started command and everything they left (see the module doc)."""
         nodes = [p for p in self.items if p.command.kind != "roscore"]
         masters = [p for p in self.items if p.command.kind == "roscore"]
-        for group in (nodes, masters):
-            self._stop_group(group)
+        self._stop_group(nodes)
+        self._stop_group(masters)
         self._kill_leftovers()
 
     def _stop_group(self, procs):

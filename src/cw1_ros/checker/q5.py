@@ -36,6 +36,13 @@ __all__ = ["FrameSet", "find_sets", "assign_questions", "wait_frames", "Q5Run"]
 MAX_SILENT = 3
 #: Quiet window of a set that publishes once per joint state [s].
 CALLBACK_QUIET = 0.03
+#: Least quiet window of a set that publishes on its own (a timer, a loop) [s].
+SPONTANEOUS_QUIET = 0.1
+#: A set that publishes on its own and whose frames did not move after a reading: how long
+#: before they count as its frames for that reading [s] (at least 3 quiet windows).
+SAME_FRAMES_WAIT = 0.5
+#: The reading that measures each node's reaction time (within the URDF limits).
+LEARN_READING = np.array([0.5, 0.5, -0.5, 0.5, 0.5])
 # Nodes whose frames are never a submission's.
 _NOT_SUBMISSION = ("robot_state_publisher", "static_transform_publisher", "joint_state_publisher")
 
@@ -63,9 +70,25 @@ class FrameSet:
 
     @property
     def quiet(self) -> float:
+        """How long a non-carried set's frames must stay unchanged to count as settled [s]: a
+        node that publishes on its own may still send frames of the previous reading for up to
+        its reaction time and a period."""
         if self.period is not None:
-            return 2.5 * self.period + 2.0 * self.latency
-        return max(CALLBACK_QUIET, self.latency)
+            return max(SPONTANEOUS_QUIET, 2.5 * self.period, 3.0 * self.latency)
+        return CALLBACK_QUIET
+
+    def answered(self, rec: TfRecorder, sent, before) -> bool:
+        """Have all five frames answered ``sent``: with its stamp, or (not carried) changed
+        since ``before`` (the latest arrivals when it was sent)?  (rec.cond held.)"""
+        for f, b in zip(self.frames, before):
+            if self.carried:
+                if (self.publisher, f, sent.stamp) not in rec.by_stamp:
+                    return False
+                continue
+            a = rec.latest.get((self.publisher, f))
+            if a is None or a.seq <= sent.seq0 or (b is not None and (a.xyz, a.quat) == (b.xyz, b.quat)):
+                return False
+        return True
 
     def label(self):
         return "%s %s" % (ck.PART_LABELS["q" + self.question], self.pattern)
@@ -75,13 +98,18 @@ class FrameSet:
         """Have the frames for ``sent`` settled?  (Call with rec.cond held.)"""
         if self.carried:
             return all((self.publisher, f, sent.stamp) in rec.by_stamp for f in self.frames)
-        if now - sent.t0 < self.quiet:
-            return False
+        last = 0.0
         for f in self.frames:
             a = rec.latest.get((self.publisher, f))
-            if a is None or a.seq <= sent.seq0 or now - rec.changed[(self.publisher, f)] < self.quiet:
+            if a is None or a.seq <= sent.seq0:
                 return False
-        return True
+            last = max(last, rec.changed[(self.publisher, f)])
+        if self.period is None:             # frames only in answer to a joint state
+            return now - last >= self.quiet
+        if last > sent.t0:                  # the frames moved after the reading was sent
+            return now - last >= self.quiet
+        # nothing moved yet: the node may not have had the reading, or its frames are the same
+        return now - sent.t0 >= max(3.0 * self.quiet, SAME_FRAMES_WAIT)
 
     def poses(self, rec: TfRecorder, base: str, sent) -> Optional[np.ndarray]:
         """(5, 4, 4) base -> frame i for ``sent`` (at its stamp, or the latest), None if missing."""
@@ -95,19 +123,13 @@ class FrameSet:
         return np.array(out)
 
     def message_count(self, rec: TfRecorder, sent) -> int:
-        """How many /tf messages carried the frames of ``sent``."""
+        """How many /tf messages carried the frames of ``sent`` (the settled ones when the
+        stamp is not carried).  (rec.cond held.)"""
         if self.carried:
-            return len({rec.by_stamp[(self.publisher, f, sent.stamp)].msg for f in self.frames
-                        if (self.publisher, f, sent.stamp) in rec.by_stamp})
-        # the first complete publication after the reading: from the first frame's arrival
-        # until every frame has arrived once
-        firsts = []
-        for f in self.frames:
-            later = [a for a in rec.history.get((self.publisher, f), ()) if a.seq > sent.seq0]
-            if not later:
-                return 0
-            firsts.append(later[0])
-        return len({a.msg for a in firsts})
+            arrivals = [rec.by_stamp.get((self.publisher, f, sent.stamp)) for f in self.frames]
+        else:
+            arrivals = [rec.latest.get((self.publisher, f)) for f in self.frames]
+        return len({a.msg for a in arrivals if a is not None})
 
 
 def find_sets(rec: TfRecorder, base: str, known: Dict, programs) -> List[FrameSet]:
@@ -136,37 +158,46 @@ def find_sets(rec: TfRecorder, base: str, known: Dict, programs) -> List[FrameSe
     return [fs for fs in known.values() if fs is not None]
 
 
-def assign_questions(sets: List[FrameSet], patterns: Dict[str, str], command_parts, wanted, arm, base, rec):
-    """Tell each set's question (see the module doc).  command_parts(node) -> the parts of the
-    command that started ``node`` (()); wanted: the Q5 questions expected ("5b", "5d")."""
+def assign_questions(sets: List[FrameSet], patterns: Dict[str, str], command_of, wanted, arm, base, rec):
+    """Tell each set's question, the first rule that applies: the ``--frames`` pattern (a
+    question with a pattern takes no other set), the ``PART=`` of the command that started the
+    node, the node's program file (``cw1q5b_node.py``), the template's frame names, where the
+    frames are at the home reading, the only set left for the only question left.
+    command_of(node) -> the Command that started ``node`` or None; wanted: the Q5 questions
+    expected ("5b", "5d")."""
+    reserved = set(patterns)
+
+    def take(fs, q, how):
+        if q in reserved and patterns[q] != fs.pattern:
+            return False
+        fs.question, fs.how = q, how
+        return True
+
     for fs in sets:
         if fs.question:
             continue
-        for q, pat in patterns.items():
-            if pat == fs.pattern:
-                fs.question, fs.how = q, "the --frames option"
-        if not fs.question:
-            parts = [p for p in command_parts(fs.publisher) if p in ("q5b", "q5d")]
-            by_file = ck.part_for_file(fs.program) if fs.program else None
-            if by_file in ("q5b", "q5d"):
-                fs.question, fs.how = by_file[1:], "its node's program %s" % fs.program
-            elif len(parts) == 1:
-                fs.question, fs.how = parts[0][1:], "the command that started its node"
-        if not fs.question:
-            for q, pat in ck.TEMPLATE_FRAMES.items():
-                if pat == fs.pattern:
-                    fs.question, fs.how = q, "the template's frame names"
-        if not fs.question:
+        cmd = command_of(fs.publisher)
+        by_file = ck.part_for_file(fs.program) if fs.program else None
+        rules = [(q, "the --frames option") for q, pat in patterns.items() if pat == fs.pattern]
+        if cmd is not None and cmd.declared:
+            rules += [(p[1:], "the command that started its node") for p in cmd.parts if p in ("q5b", "q5d")]
+        if by_file in ("q5b", "q5d"):
+            rules.append((by_file[1:], "its node's program %s" % fs.program))
+        rules += [(q, "the template's frame names") for q, pat in ck.TEMPLATE_FRAMES.items() if pat == fs.pattern]
+        for q, how in rules:
+            if take(fs, q, how):
+                break
+        if not fs.question and not rules:
             with rec.cond:
                 F = fs.poses(rec, base, None)
             q = ck.question_from_home(F[:, :3, 3], arm) if F is not None else None
             if q:
-                fs.question, fs.how = q, "where its frames are at the home reading"
+                take(fs, q, "where its frames are at the home reading")
     free = [fs for fs in sets if not fs.question]
     taken = {fs.question for fs in sets if fs.question}
-    left = [q for q in wanted if q not in taken]
+    left = [q for q in wanted if q not in taken and q not in reserved]
     if len(free) == 1 and len(left) == 1:
-        free[0].question, free[0].how = left[0], "the only frame set left for %s" % left[0]
+        take(free[0], left[0], "the only frame set left for Q%s" % left[0])
 
 
 def wait_frames(rec: TfRecorder, sets: List[FrameSet], sent, timeout: float) -> Dict[FrameSet, bool]:
@@ -182,7 +213,7 @@ def wait_frames(rec: TfRecorder, sets: List[FrameSet], sent, timeout: float) -> 
             pending = [fs for fs in sets if fs not in done and now < deadline[fs]]
             if not pending:
                 break
-            rec.cond.wait(min(0.01, max(0.0, min(deadline[fs] for fs in pending) - now)))
+            rec.cond.wait(min(0.005, max(0.0, min(deadline[fs] for fs in pending) - now)))
     return {fs: done.get(fs, False) for fs in sets}
 
 
@@ -198,35 +229,41 @@ class Q5Run:
         self.probes.append(self.sender.send(names, positions))
 
     def learn(self, sets: List[FrameSet], quiet=0.3):
-        """After the probes: which sets carry the stamps, their latency, their home frames;
-        then ``quiet`` s without joint states tell which sets publish on their own."""
+        """After the probes: which sets carry the stamps and their home frames; then ``quiet`` s
+        without joint states tell which sets publish on their own (and how often); then one
+        reading tells how long each node takes to answer a joint state (its reaction)."""
         rec = self.rec
         with rec.cond:
             for fs in sets:
-                hits = [(p, rec.by_stamp.get((fs.publisher, fs.frames[0], p.stamp))) for p in self.probes]
-                hits = [(p, a) for p, a in hits if a is not None]
+                hits = [p for p in self.probes if (fs.publisher, fs.frames[0], p.stamp) in rec.by_stamp]
                 fs.carried = bool(hits)
-                if hits:
-                    fs.latency = min(a.t - p.t0 for p, a in hits)
-                    p = hits[-1][0]
-                    fs.home = fs.poses(rec, self.base, p)
-                else:
-                    firsts = [a.t - p.t0 for p in self.probes[:1]
-                              for a in rec.history.get((fs.publisher, fs.frames[0]), ()) if a.seq > p.seq0][:1]
-                    fs.latency = firsts[0] if firsts else 0.05
-                    fs.home = fs.poses(rec, self.base, None)
-                fs.latency = min(max(fs.latency, 0.0), self.timeout / 4)
-            seq0 = {fs: rec.seq for fs in sets}
-        t0 = time.monotonic()
+                fs.home = fs.poses(rec, self.base, hits[-1] if hits else None)
+            seq0 = rec.seq
         time.sleep(quiet)
         with rec.cond:
             for fs in sets:
-                times = [a.t for a in rec.history.get((fs.publisher, fs.frames[0]), ())
-                         if a.seq > seq0[fs] and a.t > t0 + fs.latency]
+                times = [a.t for a in rec.history.get((fs.publisher, fs.frames[0]), ()) if a.seq > seq0]
                 if len(times) >= 2:
                     fs.period = max(float(np.median(np.diff(times))), 1e-4)
                 elif len(times) == 1:
                     fs.period = quiet
+            before = {fs: [rec.latest.get((fs.publisher, f)) for f in fs.frames] for fs in sets}
+        names, positions = ck.template_joint_state(LEARN_READING)
+        sent = self.sender.send(names, positions)
+        deadline = sent.t0 + self.timeout
+        pending = set(sets)
+        with rec.cond:
+            while pending:
+                now = time.monotonic()
+                for fs in list(pending):
+                    if fs.answered(rec, sent, before[fs]):
+                        fs.latency = now - sent.t0
+                        pending.discard(fs)
+                if not pending or now >= deadline:
+                    break
+                rec.cond.wait(0.005)
+        for fs in pending:
+            fs.latency = self.timeout
 
     def send(self, sets: List[FrameSet], q, names=None, positions=None):
         """Send reading q (joint_state_publisher's layout unless names/positions are given) and

@@ -46,6 +46,7 @@ class CheckRun:
     elapsed: float = 0.0
     version: str = ""
     logs: str = ""
+    timings: List = field(default_factory=list)
 
     @property
     def checks(self) -> List[ck.Check]:

@@ -138,9 +138,9 @@ class Session:
             p = launches[0] if len(launches) == 1 else None
         return p
 
-    def command_parts(self, node):
+    def command_of(self, node):
         p = self.procs.by_node_name(node)
-        return p.command.parts if p is not None else ()
+        return p.command if p is not None else None
 
     def procs_for(self, key):
         part = "q4" if key in ("q4_zyx", "q4_rodrigues") else key
@@ -189,7 +189,7 @@ class Session:
             sets = find_sets(self.rec, opts.base_frame, self._known_sets, self.program_of)
             if any(fs.question is None for fs in sets):
                 self._load_arm()
-                assign_questions(sets, dict(opts.patterns), self.command_parts, wanted, self.arm,
+                assign_questions(sets, dict(opts.patterns), self.command_of, wanted, self.arm,
                                  opts.base_frame, self.rec)
             found = set(self.services) | {fs.key for fs in sets if fs.key}
             if found != prev:
@@ -214,7 +214,7 @@ class Session:
     def _choose_sets(self, sets):
         """One frame set per question: the one the options, the node's file or a command name
         first (sets are sorted by how they were told), the others left out."""
-        order = ("the --frames option", "its node's program", "the command", "the template's", "where", "the only")
+        order = ("the --frames option", "the command", "its node's program", "the template's", "where", "the only")
         chosen = {}
         for fs in sorted(sets, key=lambda s: ([i for i, w in enumerate(order) if s.how.startswith(w)] or [9])[0]):
             chosen.setdefault(fs.key, fs)
@@ -280,7 +280,7 @@ class Session:
         checks = [ck.Check(label, "frames found", ck.PASS, "%s -> %s, published by %s (%s as Q%s by %s)"
                            % (self.opts.base_frame, names, fs.publisher, fs.program or "?", fs.question, fs.how))]
         template = ck.TEMPLATE_FRAMES[fs.question]
-        if fs.pattern != template:
+        if fs.pattern != template and fs.how != "the --frames option":
             checks.append(ck.Check(label, "frame names", ck.ADVICE, "frames named %s; the template names them %s"
                                    % (fs.pattern.replace("{i}", "1..5"), template.replace("{i}", "1..5"))))
         home = fs.home[:, :3, 3] if fs.home is not None and np.all(np.isfinite(fs.home[:, :3, 3])) else None
@@ -348,14 +348,21 @@ class Session:
                                               why_missing="; ".join([c.diagnosis or c.summary for c in checks]))
 
     def shutdown(self):
+        """This node's rospy shutdown (it unregisters from the master) beside the processes' stop."""
+        thread = None
         if self.ros_up:
-            try:
-                import rospy
-                self.rec.close()
-                rospy.signal_shutdown("check_submission done")
-            except Exception:       # rospy may already be down
-                pass
+            def down():
+                try:
+                    import rospy
+                    self.rec.close()
+                    rospy.signal_shutdown("check_submission done")
+                except Exception:       # rospy may already be down
+                    pass
+            thread = threading.Thread(target=down, daemon=True)
+            thread.start()
         self.procs.stop()
+        if thread is not None:
+            thread.join(2.0)
 
 
 def _callback_text(errors) -> str:
@@ -390,10 +397,10 @@ def run_check(options) -> CheckRun:
         try:
             procs = Processes(base_dir)
             session = Session(options, procs, run)
-            session.start()
-            session.discover()
-            session.grade_q4()
-            session.grade_q5()
+            for phase in (session.start, session.discover, session.grade_q4, session.grade_q5):
+                t = time.monotonic()
+                phase()
+                run.timings.append((phase.__name__, time.monotonic() - t))
         except CannotCheck as exc:
             run.errors.append(str(exc))
         except Interrupted as exc:
@@ -403,10 +410,12 @@ def run_check(options) -> CheckRun:
             run.errors.append("internal error of the checker: %s: %s" % (type(exc).__name__, exc))
         finally:
             state["hit"] = True         # from here on a second signal does not cut the clean-up short
+            t = time.monotonic()
             if session is not None:
                 session.shutdown()
             elif procs is not None:
                 procs.stop()
+            run.timings.append(("stop", time.monotonic() - t))
         if session is not None:
             session.missing_parts()
             run.parts = [session.results[k] for k in ck.PARTS if k in session.results]

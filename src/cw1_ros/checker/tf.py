@@ -71,7 +71,7 @@ class TfRecorder:
         self.any_latest = {}        # child -> latest Arrival from anyone (for parents)
         self.nonfinite = {}         # pub -> [(child, stamp)] of transforms with NaN/inf (bounded)
         self.children = {}          # pub -> set of child frames
-        self._subs = [rospy.Subscriber("/tf", TFMessage, self._cb, queue_size=2000, tcp_nodelay=True),
+        self._subs = [rospy.Subscriber("/tf", TFMessage, self._cb, queue_size=100, tcp_nodelay=True),
                       rospy.Subscriber("/tf_static", TFMessage, self._cb_static, queue_size=100)]
 
     def close(self):
@@ -84,6 +84,7 @@ class TfRecorder:
     def _cb(self, msg, static=False):
         pub = msg._connection_header.get("callerid", "?") if hasattr(msg, "_connection_header") else "?"
         now = time.monotonic()
+        wake = False
         with self.cond:
             self.msgs += 1
             number = self.msgs
@@ -105,13 +106,15 @@ class TfRecorder:
                     self.children.setdefault(pub, set()).add(child)
                 hist.append(a)
                 self.any_latest[child] = a
-                if a.stamp in self.watch:
-                    self.by_stamp.setdefault((pub, child, a.stamp), a)
+                if a.stamp in self.watch and (pub, child, a.stamp) not in self.by_stamp:
+                    self.by_stamp[(pub, child, a.stamp)] = a
+                    wake = True
                 if not a.finite:
                     bad = self.nonfinite.setdefault(pub, [])
                     if len(bad) < 1000:
                         bad.append((child, a.stamp))
-            self.cond.notify_all()
+            if wake:        # a waiter for a stamp; waiters on a quiet window poll
+                self.cond.notify_all()
 
     # --- queries (call with self.cond held, or accept a racy snapshot) -----------------------
     def frames_of(self) -> Dict[str, set]:
