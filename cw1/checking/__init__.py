@@ -17,5 +17,6 @@ from .layout import *  # noqa: F401,F403
 from .q4 import *  # noqa: F401,F403
 from .q5 import *  # noqa: F401,F403
 from . import layout, q4, q5, results
+from cw1 import rotations  # noqa: F401  (ck.rotations, as in the single-module checker)
 
 __all__ = results.__all__ + layout.__all__ + q4.__all__ + q5.__all__

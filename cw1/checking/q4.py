@@ -4,37 +4,57 @@ Quaternions ``(x, y, z, w)``, radians (see :mod:`cw1.rotations`):
 
 * ``quat2zyx``: the answer ``(x, y, z)`` must satisfy ``Rz(z) Ry(y) Rx(x) = R(q)`` within
   ``ROT_TOL`` (largest matrix entry difference) with ``x, z`` in [-pi, pi] and ``y`` in
-  [-pi/2, pi/2] (``RANGE_SLACK`` allowed for rounding).
+  [-pi/2, pi/2] (the response layout's range slack allowed for rounding: ``RANGE_SLACK``,
+  1e-9, for float64 fields; two float32 ulps at pi for float32 fields).
 * ``quat2rodrigues``: the rotation vector ``v`` must satisfy ``exp(v) = R(q)`` within ``ROT_TOL``
   and ``|v| <= pi`` (so q and -q give the same vector).
 * ``rotmat2quat``: the quaternion must be unit within ``UNIT_TOL`` and give the matrix back;
   q and -q are both right.
-* Tiny angles (1e-9 rad) are judged relative to their size (``TINY_REL_TOL``): a matrix error
-  of 1e-9 would pass ``ROT_TOL`` while the answer is 100 % wrong.
-* An answer within ``ROT_TOL`` but farther than ``PRECISION_TOL`` from exact is reported as
-  advice (precision lost, typically ``asin`` next to gimbal lock).
+* Every answer is judged against the input as the node received it
+  (:meth:`cw1.checking.Layout.delivered`: a float32 request rounds it).
+* An answer within ``ROT_TOL`` but farther than the precision tolerance from exact
+  (``PRECISION_TOL`` for float64 responses, ``ROT_TOL`` for float32 ones) is advice
+  (precision lost, typically ``asin`` next to gimbal lock).
+* Tiny rotations (1e-9 rad, category ``tiny angles``) are judged relative to their size, since a
+  matrix error of 1e-9 passes ``ROT_TOL`` whatever the answer (see :func:`judge_tiny`): an answer
+  of the wrong size or direction (half the vector, twice it, the quaternion's (x, y, z), a wrong
+  sign or axis) or not finite FAILs; a zero answer (the rotation lost, as ``2 acos(w)`` gives) or
+  one off by more than ``TINY_REL_TOL`` relative is ADVICE.
+* A category is FAIL when any case fails, else ADVICE when any case is advice, else PASS;
+  failures of ``non-unit input`` are advice (the coursework does not ask for it).
 
-:func:`diagnose_zyx` and :func:`diagnose_rotvec` name the usual mistakes when an answer matches
-one (degrees for radians, a quaternion read w-first, theta = 2 acos(w) for w < 0).
+Likely causes (:func:`causes_zyx`, :func:`causes_rotvec`, :func:`causes_quat`) are tested one
+by one on each failing answer: each is a mistake whose answer the failing one equals (degrees,
+(z, y, x) order, an X-Y-Z decomposition, the inverse rotation, a lost quadrant, a quaternion
+read w-first, the classical Rodrigues parameters, the quaternion's (x, y, z), ...).  A category
+names a cause only when it explains more than half of its failing cases, and w-first only when
+the request's layout is ``ordered`` (an array: the order of the numbers is a convention), never
+for a node that reads fields by name.
+
+:func:`classify_service` tells which Q4 service an advertised service is from what its request
+and response map onto.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import List, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from cw1 import rotations
+from .layout import FLOAT64_RANGE_SLACK, Layout, LayoutError, map_layout
 from .results import ADVICE, FAIL, PASS, Check, Failure, format_numbers
 
 __all__ = [
     "ROT_TOL", "PRECISION_TOL", "RANGE_SLACK", "TINY_REL_TOL", "UNIT_TOL",
+    "TINY_LOST_RATIO", "TINY_SIZE_RANGE", "TINY_DIRECTION_TOL",
     "IDENTITY", "RANDOM", "SIGN", "GIMBAL", "NEAR_GIMBAL", "TINY", "HALF_TURN", "NEGATIVE_W",
-    "NON_UNIT", "ROTATION_CATEGORIES", "ADVICE_CATEGORIES",
+    "NON_UNIT", "ROTATION_CATEGORIES", "ADVICE_CATEGORIES", "Q4_SERVICES",
     "RotationCase", "quaternion_cases", "matrix_cases", "Verdict",
-    "judge_zyx", "judge_rotvec", "judge_quat", "diagnose_zyx", "diagnose_rotvec",
-    "grade_rotation_service",
+    "judge_zyx", "judge_rotvec", "judge_quat", "judge_tiny",
+    "causes_zyx", "causes_rotvec", "causes_quat", "diagnose_zyx", "diagnose_rotvec",
+    "grade_rotation_service", "classify_service",
 ]
 
 #: Q4: largest entry of |R(answer) - R(expected)| accepted.
@@ -43,10 +63,18 @@ ROT_TOL = 1e-6
 #: usual matrix or asin formulas lose about 1e-16 / delta at delta rad from gimbal lock (3e-8 at
 #: 1e-8), which passes.
 PRECISION_TOL = 1e-7
-#: Q4: rounding allowed beyond the angle ranges (pi, pi/2) [rad].
-RANGE_SLACK = 1e-9
-#: Q4: tiny-angle answers: |answer - exact| <= TINY_REL_TOL * |exact|.
+#: Q4: rounding allowed beyond the angle ranges (pi, pi/2) [rad], float64 fields.
+RANGE_SLACK = FLOAT64_RANGE_SLACK
+#: Q4: tiny-angle answers off by more than TINY_REL_TOL * |exact| (but of the right size and
+#: direction) are advice, "imprecise".
 TINY_REL_TOL = 1e-6
+#: Tiny angles: an answer shorter than TINY_LOST_RATIO * |exact| (zero included) has lost the
+#: rotation: advice.
+TINY_LOST_RATIO = 1e-3
+#: Tiny angles: |answer| / |exact| outside this range is a wrong size: FAIL.
+TINY_SIZE_RANGE = (0.9, 1.1)
+#: Tiny angles: a direction off by more than this [rad] is wrong: FAIL.
+TINY_DIRECTION_TOL = 1e-2
 #: rotmat2quat: | |q| - 1 | accepted.
 UNIT_TOL = 1e-6
 
@@ -63,6 +91,8 @@ ROTATION_CATEGORIES = (IDENTITY, RANDOM, SIGN, GIMBAL, NEAR_GIMBAL, TINY, HALF_T
                        NON_UNIT)
 #: Categories whose failures are advice (the coursework does not ask for them).
 ADVICE_CATEGORIES = (NON_UNIT,)
+#: The three services (the ``kind`` of :func:`classify_service` and :func:`grade_rotation_service`).
+Q4_SERVICES = ("quat2zyx", "quat2rodrigues", "rotmat2quat")
 
 _PI = math.pi
 
@@ -98,7 +128,8 @@ def quaternion_cases(seed: int = 0, n_random: int = 40) -> List[RotationCase]:
     identity; ``n_random`` seeded random unit quaternions with w >= 0; q and -q pairs; pitch
     exactly +-90 deg (Z-Y-X, several yaw and roll) and 1e-7, 3e-8, 1e-8 rad from it; rotations of
     1e-9 rad (about several axes, and Z-Y-X angles of 1e-9); half turns about several axes (w = 0);
-    quaternions with w < 0; non-unit quaternions (scaled by 2, 0.5, 1e3, 1e-3).
+    quaternions with w < 0; non-unit quaternions, scaled by 2, 0.5, 1e3 and 1e-3, each once with
+    w > 0 and once with w < 0 (so that a w < 0 mistake does not fail every non-unit case).
     """
     rng = np.random.default_rng(seed)
     cases = [RotationCase(IDENTITY, "identity", (0.0, 0.0, 0.0, 1.0))]
@@ -137,9 +168,11 @@ def quaternion_cases(seed: int = 0, n_random: int = 40) -> List[RotationCase]:
         q = -q if q[3] >= 0 else q
         cases.append(RotationCase(NEGATIVE_W, "w < 0 %d" % k, tuple(q.tolist())))
     cases.append(RotationCase(NEGATIVE_W, "w = -1", (0.0, 0.0, 0.0, -1.0)))
-    for scale in (2.0, 0.5, 1e3, 1e-3):
-        q = _unit(rng.normal(size=4)) * scale
-        cases.append(RotationCase(NON_UNIT, "|q| = %g" % scale, tuple(q.tolist())))
+    for sign, word in ((1.0, "w > 0"), (-1.0, "w < 0")):
+        for scale in (2.0, 0.5, 1e3, 1e-3):
+            q = _unit(rng.normal(size=4))
+            q = q if q[3] * sign > 0 else -q
+            cases.append(RotationCase(NON_UNIT, "|q| = %g, %s" % (scale, word), tuple((q * scale).tolist())))
     return cases
 
 
@@ -169,19 +202,28 @@ def matrix_cases(seed: int = 0, n_random: int = 20) -> List[RotationCase]:
 # --------------------------------------------------------------------------------------------
 @dataclass
 class Verdict:
-    """ok: the answer is right; error: its size (matrix entries, or relative for tiny angles);
-    expected: the reference answer (numbers); why: a sentence when not ok; precise: within
-    PRECISION_TOL."""
+    """The judgement of one answer.
+
+    ok: the answer is right (possibly with advice); error: its size (largest matrix entry
+    difference, or the relative error for tiny angles); expected: the reference answer
+    (numbers); why: a sentence when not ok; precise: within the precision tolerance; advice: a
+    sentence when the answer is right but worth a remark ("" otherwise), e.g. a tiny rotation
+    returned as zero.
+    """
 
     ok: bool
     error: float
     expected: Tuple[float, ...]
     why: str = ""
     precise: bool = True
+    advice: str = ""
 
 
 def _finite3(answer):
-    a = np.asarray(answer, dtype=float)
+    try:
+        a = np.asarray(answer, dtype=float)
+    except (TypeError, ValueError):
+        return False
     return a.shape == (3,) and bool(np.isfinite(a).all())
 
 
@@ -189,53 +231,111 @@ def _matrix_error(A, B) -> float:
     return float(np.max(np.abs(np.asarray(A) - np.asarray(B))))
 
 
-def judge_zyx(q, answer, tiny: bool = False) -> Verdict:
-    """Is ``answer`` = (x, y, z) right Z-Y-X angles of quaternion ``q``?  See the module doc."""
+_TINY_LOST = {
+    "zyx": "a tiny rotation returned as zero angles (a threshold or a rounded intermediate drops "
+           "a 1e-9 rad rotation; the atan2 formulas keep it)",
+    "rotvec": "a tiny rotation returned as zero: theta from acos(w) loses it; use atan2(|v|, w)",
+}
+_TINY_IMPRECISE = {
+    "zyx": "a tiny rotation's angles computed imprecisely (more than %g relative error; the "
+           "atan2 formulas are exact to rounding)" % TINY_REL_TOL,
+    "rotvec": "a tiny rotation computed imprecisely (more than %g relative error): theta = "
+              "2 acos(w) loses digits near w = 1; use 2 atan2(|v|, w)" % TINY_REL_TOL,
+}
+
+
+def judge_tiny(answer, expected, precision: float = PRECISION_TOL, what: str = "rotvec") -> Verdict:
+    """A tiny rotation's three numbers (rotation vector, or Z-Y-X angles, which are the rotation
+    vector to first order) judged relative to the expected ones (the answer's matrix is taken to
+    be within ROT_TOL: the caller checks that first).
+
+    The rule, with e = expected, a = answer:
+
+    * |a| <= TINY_LOST_RATIO |e| (zero included): ADVICE, the rotation was lost;
+    * the angle between a and e > TINY_DIRECTION_TOL (1e-2 rad), or |a| / |e| outside
+      TINY_SIZE_RANGE (0.9 .. 1.1): FAIL (half the vector, twice it, a wrong sign or axis);
+    * |a - e| / |e| > TINY_REL_TOL: ADVICE, imprecise;
+    * |a - e| / |e| > ``precision``: ADVICE, less precise than that;
+    * else PASS.
+
+    what: "rotvec" or "zyx" (chooses the advice's words).
+    """
+    e = np.asarray(expected, dtype=float)
+    a = np.asarray(answer, dtype=float)
+    size = max(float(np.linalg.norm(e)), 1e-300)
+    na = float(np.linalg.norm(a))
+    rel = float(np.linalg.norm(a - e)) / size
+    exp = tuple(e.tolist())
+    if na <= TINY_LOST_RATIO * size:
+        return Verdict(True, rel, exp, precise=False, advice=_TINY_LOST[what])
+    ratio = na / size
+    cosang = max(-1.0, min(1.0, float(np.dot(a, e)) / (na * size)))
+    angle = math.acos(cosang) if abs(cosang) < 0.99 else math.atan2(
+        float(np.linalg.norm(np.cross(a, e))), float(np.dot(a, e)))
+    if angle > TINY_DIRECTION_TOL:
+        return Verdict(False, rel, exp, "a tiny rotation in the wrong direction (off by %.3g rad)" % angle)
+    if not TINY_SIZE_RANGE[0] <= ratio <= TINY_SIZE_RANGE[1]:
+        return Verdict(False, rel, exp, "a tiny rotation of the wrong size (%.3g times the exact one)" % ratio)
+    if rel > TINY_REL_TOL:
+        return Verdict(True, rel, exp, precise=False, advice=_TINY_IMPRECISE[what])
+    return Verdict(True, rel, exp, precise=rel <= precision)
+
+
+def judge_zyx(q, answer, tiny: bool = False, slack: float = RANGE_SLACK,
+              precision: float = PRECISION_TOL) -> Verdict:
+    """Is ``answer`` = (x, y, z) [rad] right Z-Y-X angles of quaternion ``q`` (x, y, z, w)?
+
+    Right: Rz(z) Ry(y) Rx(x) = R(q) within ROT_TOL, x and z in [-pi, pi] and y in [-pi/2, pi/2]
+    (``slack`` [rad] allowed beyond them); precise when the matrix error is <= ``precision``.
+    tiny: the case is a tiny rotation, judged by :func:`judge_tiny` once the matrix is right.
+    """
     expected = tuple(rotations.quat_to_zyx(q).tolist())
     if not _finite3(answer):
         return Verdict(False, math.inf, expected, "the answer is not three finite numbers")
     x, y, z = (float(v) for v in answer)
     err = _matrix_error(rotations.zyx_to_matrix((x, y, z)), rotations.quat_to_matrix(q))
-    if abs(x) > _PI + RANGE_SLACK or abs(z) > _PI + RANGE_SLACK or abs(y) > _PI / 2 + RANGE_SLACK:
+    if abs(x) > _PI + slack or abs(z) > _PI + slack or abs(y) > _PI / 2 + slack:
         return Verdict(False, err, expected,
                        "outside the Z-Y-X ranges (x, z in [-pi, pi], y in [-pi/2, pi/2])")
-    if tiny:
-        return _judge_tiny((x, y, z), expected)
     if err > ROT_TOL:
         return Verdict(False, err, expected, "R(answer) differs from R(q) by %.3g" % err)
-    return Verdict(True, err, expected, precise=err <= PRECISION_TOL)
+    if tiny:
+        return judge_tiny((x, y, z), expected, precision, "zyx")
+    return Verdict(True, err, expected, precise=err <= precision)
 
 
-def _judge_tiny(answer, expected) -> Verdict:
-    """A tiny rotation's three numbers, judged by their error relative to the expected ones."""
-    size = max(float(np.linalg.norm(expected)), 1e-300)
-    rel = float(np.linalg.norm(np.subtract(answer, expected))) / size
-    if rel > TINY_REL_TOL:
-        return Verdict(False, rel, expected, "relative error %.3g of a tiny rotation" % rel)
-    return Verdict(True, rel, expected, precise=rel <= PRECISION_TOL)
+def judge_rotvec(q, answer, tiny: bool = False, slack: float = RANGE_SLACK,
+                 precision: float = PRECISION_TOL) -> Verdict:
+    """Is ``answer`` the rotation vector theta * k [rad] of ``q`` (x, y, z, w)?
 
-
-def judge_rotvec(q, answer, tiny: bool = False) -> Verdict:
-    """Is ``answer`` the rotation vector of ``q`` (exp(v) = R(q), |v| <= pi)?"""
+    Right: exp(v) = R(q) within ROT_TOL and |v| <= pi (+ ``slack``); precise when the matrix
+    error is <= ``precision``.  tiny: judged by :func:`judge_tiny` once the matrix is right.
+    """
     expected = tuple(rotations.quat_to_rotvec(q).tolist())
     if not _finite3(answer):
         return Verdict(False, math.inf, expected, "the answer is not three finite numbers")
     v = np.asarray(answer, dtype=float)
     theta = float(np.linalg.norm(v))
     err = _matrix_error(rotations.rotvec_to_matrix(v), rotations.quat_to_matrix(q))
-    if theta > _PI + RANGE_SLACK:
+    if theta > _PI + slack:
         return Verdict(False, err, expected, "theta = |v| = %.6g > pi" % theta)
-    if tiny:
-        return _judge_tiny(v, expected)
     if err > ROT_TOL:
         return Verdict(False, err, expected, "exp(answer) differs from R(q) by %.3g" % err)
-    return Verdict(True, err, expected, precise=err <= PRECISION_TOL)
+    if tiny:
+        return judge_tiny(v, expected, precision, "rotvec")
+    return Verdict(True, err, expected, precise=err <= precision)
 
 
-def judge_quat(R, answer, tiny: bool = False) -> Verdict:
-    """Is ``answer`` = (x, y, z, w) a unit quaternion of matrix ``R`` (q and -q both right)?"""
+def judge_quat(R, answer, tiny: bool = False, slack: float = RANGE_SLACK,
+               precision: float = PRECISION_TOL) -> Verdict:
+    """Is ``answer`` = (x, y, z, w) a unit quaternion of matrix ``R`` (9 numbers row-major, or
+    3x3)?  q and -q are both right; unit within UNIT_TOL; R(answer) = R within ROT_TOL, precise
+    within ``precision``.  (``tiny`` and ``slack`` are accepted for a uniform call; unused.)"""
     expected = tuple(rotations.matrix_to_quat(R).tolist())
-    a = np.asarray(answer, dtype=float)
+    try:
+        a = np.asarray(answer, dtype=float)
+    except (TypeError, ValueError):
+        a = np.zeros(0)
     if a.shape != (4,) or not np.isfinite(a).all():
         return Verdict(False, math.inf, expected, "the answer is not four finite numbers")
     norm = float(np.linalg.norm(a))
@@ -244,162 +344,357 @@ def judge_quat(R, answer, tiny: bool = False) -> Verdict:
     err = _matrix_error(rotations.quat_to_matrix(a), np.reshape(R, (3, 3)))
     if err > ROT_TOL:
         return Verdict(False, err, expected, "R(answer) differs from R by %.3g" % err)
-    return Verdict(True, err, expected, precise=err <= PRECISION_TOL)
+    return Verdict(True, err, expected, precise=err <= precision)
+
+
+# --------------------------------------------------------------------------------------------
+# Q4 causes
+# --------------------------------------------------------------------------------------------
+W_FIRST = "the quaternion read w-first: its (x, y, z, w) unpacked as (w, x, y, z)"
+W_FIRST_2 = "the quaternion read w-first: put in the order (w, x, y, z), then unpacked as (x, y, z, w)"
+DEGREES = "degrees returned where radians are expected"
+INVERSE = "the inverse rotation (conjugate quaternion or transposed matrix)"
+ZYX_ORDER = "angles returned in the order (z, y, x) instead of (x, y, z)"
+XYZ = ("an X-Y-Z decomposition R = Rx(x) Ry(y) Rz(z), not the Z-Y-X one asked, "
+       "R = Rz(z) Ry(y) Rx(x)")
+QUADRANT = ("an angle taken with asin, atan(a/b) or a division by cos(pitch) loses its quadrant: "
+            "use atan2(r32, r33) and atan2(r21, r11)")
+OUT_OF_RANGE = ("the right rotation with angles outside the Z-Y-X ranges (the other solution "
+                "(x + pi, pi - y, z + pi)?): keep y in [-pi/2, pi/2], x and z in [-pi, pi]")
+GIMBAL_WRONG = "wrong angles at gimbal lock (only z - x or z + x is defined there; set x = 0)"
+GIMBAL_NONFINITE = "non-finite angles at gimbal lock (asin past +-1 or a division by cos(pitch))"
+ASIN_DOMAIN = "asin of an argument past +-1 (clamp 2(wy - xz) to [-1, 1]; better: no asin at all)"
+ACOS_DOMAIN = "acos of an argument past +-1 (|w| > 1 from rounding: normalise or clamp)"
+DIVISION = "a division by sin(theta/2) ~ 0 for a (near) zero rotation"
+ROTVEC_NONFINITE = "non-finite answer (a division by sqrt(1 - w^2) ~ 0 for a tiny or zero rotation?)"
+THETA_PAST_PI = ("theta = 2 acos(w) with w < 0 gives theta > pi: make w >= 0 first "
+                 "(q and -q are the same rotation)")
+GIBBS = "the classical Rodrigues parameters tan(theta/2)·u, not the rotation vector theta·u"
+VECTOR_PART = "the quaternion's (x, y, z) = sin(theta/2)·u, not the rotation vector theta·u"
+AXIS_ONLY = "the unit axis u alone (theta lost), not the rotation vector theta·u"
+HALF_OR_TWICE = "theta or theta/2 mixed up (the vector is twice or half as long)"
+QUAT_W_FIRST = "the quaternion returned w-first (w, x, y, z) instead of (x, y, z, w)"
+QUAT_NOT_UNIT = "the quaternion not normalised (|q| != 1)"
+QUAT_INVERSE = "the inverse rotation (the matrix read column-major, or transposed)"
 
 
 def _w_first_inputs(q):
     """The quaternions a node computes with when it reads (x, y, z, w) in another order."""
     x, y, z, w = q
-    return (("the quaternion read w-first: its (x, y, z, w) unpacked as (w, x, y, z)", (y, z, w, x)),
-            ("the quaternion read w-first: put in the order (w, x, y, z), then unpacked as (x, y, z, w)",
-             (w, x, y, z)))
+    return ((W_FIRST, (y, z, w, x)), (W_FIRST_2, (w, x, y, z)))
 
 
-def _try(judge, q, answer, tiny=False):
+def _try(judge, q, answer, tiny=False, slack=RANGE_SLACK):
     try:
-        return judge(q, answer, tiny=tiny).ok
+        return judge(q, answer, tiny=tiny, slack=slack).ok
     except ValueError:
         return False
 
 
-def diagnose_zyx(q, answer, error_text: str = "", tiny: bool = False) -> str:
-    """The usual mistake a wrong quat2zyx answer matches, or ""."""
+def _angle_options(t):
+    """The values an angle t takes when its quadrant is lost (atan of a ratio: t +- pi; asin of
+    its sine: +-pi - t; acos of its cosine: -t)."""
+    return (t + _PI, t - _PI, _PI - t, -_PI - t, -t)
+
+
+def _quadrant_fixes(a):
+    x, y, z = a
+    for xx in (x,) + _angle_options(x):
+        for zz in (z,) + _angle_options(z):
+            if xx != x or zz != z:
+                yield (xx, y, zz)
+    for yy in (_PI - y, -_PI - y):
+        yield (x, yy, z)
+
+
+def _rx(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def _ry(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def _rz(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def causes_zyx(q, answer, error_text: str = "", tiny: bool = False, ordered: bool = True,
+               slack: float = RANGE_SLACK) -> List[str]:
+    """Every usual mistake a wrong quat2zyx answer equals, most specific first ([] if none).
+
+    q: the quaternion (x, y, z, w) the node received; answer: its three numbers, or None when
+    it gave none (then ``error_text`` says why: a service error's text).  ordered: the request
+    layout is an array (see :attr:`cw1.checking.Layout.ordered`); False leaves out w-first.
+    Each cause is tested by undoing the mistake and judging the result (or, for an X-Y-Z
+    decomposition, by composing the matrix the other way round).
+    """
+    near_lock = abs(rotations.quat_to_zyx(q)[1]) > _PI / 2 - 1e-6
     if error_text:
         if "domain" in error_text:
-            return "asin of an argument past +-1 (clamp 2(wy - xz) to [-1, 1]; better: no asin at all)"
-        return ""
+            return [ASIN_DOMAIN]
+        if near_lock and ("division" in error_text or "zero" in error_text):
+            return [GIMBAL_NONFINITE]
+        return []
     if not _finite3(answer):
-        near_lock = abs(rotations.quat_to_zyx(q)[1]) > _PI / 2 - 1e-6
-        if near_lock:
-            return "non-finite angles at gimbal lock (asin past +-1 or a division by cos(pitch))"
-        return ""
+        return [GIMBAL_NONFINITE] if near_lock else []
     a = np.asarray(answer, dtype=float)
-    if _try(judge_zyx, q, np.radians(a), tiny):
-        return "degrees returned where radians are expected"
-    if _try(judge_zyx, q, a[::-1], tiny):
-        return "angles returned in the order (z, y, x) instead of (x, y, z)"
-    for text, qq in _w_first_inputs(q):
-        if _try(judge_zyx, qq, a, tiny):
-            return text
+    out = []
+    R = rotations.quat_to_matrix(q)
+    if _matrix_error(rotations.zyx_to_matrix(a), R) <= ROT_TOL:
+        out.append(OUT_OF_RANGE)
+    if _try(judge_zyx, q, np.radians(a), tiny, slack):
+        out.append(DEGREES)
+    if _try(judge_zyx, q, a[::-1], tiny, slack):
+        out.append(ZYX_ORDER)
+    if _matrix_error(_rx(a[0]) @ _ry(a[1]) @ _rz(a[2]), R) <= ROT_TOL:
+        out.append(XYZ)
+    if ordered:
+        for text, qq in _w_first_inputs(q):
+            if _try(judge_zyx, qq, a, tiny, slack):
+                out.append(text)
+                break
     x, y, z, w = q
-    if _try(judge_zyx, (-x, -y, -z, w), a, tiny):
-        return "the inverse rotation (conjugate quaternion or transposed matrix)"
-    if abs(rotations.quat_to_zyx(q)[1]) > _PI / 2 - 1e-6:
-        return "wrong angles at gimbal lock (only z - x or z + x is defined there; set x = 0)"
-    return ""
+    if _try(judge_zyx, (-x, -y, -z, w), a, tiny, slack):
+        out.append(INVERSE)
+    if any(_try(judge_zyx, q, fix, tiny, slack) for fix in _quadrant_fixes(a)):
+        out.append(QUADRANT)
+    if near_lock and not out:
+        expected_pitch = rotations.quat_to_zyx(q)[1]
+        if abs(a[1] - expected_pitch) < 1e-4:
+            out.append(GIMBAL_WRONG)
+    return out
 
 
-def diagnose_rotvec(q, answer, error_text: str = "", tiny: bool = False) -> str:
-    """The usual mistake a wrong quat2rodrigues answer matches, or ""."""
+def _close(a, b, tiny=False) -> bool:
+    """Two answers equal within what the judges accept (relative 1e-3 for tiny rotations)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if not np.isfinite(b).all():
+        return False
+    gap = float(np.max(np.abs(a - b)))
+    if tiny:
+        return gap <= 1e-3 * float(np.max(np.abs(b)))
+    return gap <= 1e-6 * max(1.0, float(np.max(np.abs(b))))
+
+
+def causes_rotvec(q, answer, error_text: str = "", tiny: bool = False, ordered: bool = True,
+                  slack: float = RANGE_SLACK) -> List[str]:
+    """Every usual mistake a wrong quat2rodrigues answer equals, most specific first ([] if none).
+
+    Arguments as :func:`causes_zyx`.  Besides the mistakes undone and judged (degrees, w-first,
+    theta/2 or 2 theta, the inverse), the answer is compared with what the other vectors of the
+    quaternion q = (sin(theta/2) u, cos(theta/2)) are: its (x, y, z) = sin(theta/2)·u, the
+    classical Rodrigues parameters (x, y, z) / w = tan(theta/2)·u, the unit axis u (for q and for
+    -q).
+    """
     if error_text:
         if "domain" in error_text:
-            return "acos of an argument past +-1 (|w| > 1 from rounding: normalise or clamp)"
+            return [ACOS_DOMAIN]
         if "division" in error_text or "zero" in error_text:
-            return "a division by sin(theta/2) ~ 0 for a (near) zero rotation"
-        return ""
+            return [DIVISION]
+        return []
     if not _finite3(answer):
-        return "non-finite answer (a division by sqrt(1 - w^2) ~ 0 for a tiny or zero rotation?)"
+        return [ROTVEC_NONFINITE]
     v = np.asarray(answer, dtype=float)
     theta = float(np.linalg.norm(v))
     R = rotations.quat_to_matrix(q)
-    if theta > _PI + RANGE_SLACK and _matrix_error(rotations.rotvec_to_matrix(v), R) <= ROT_TOL:
-        return ("theta = 2 acos(w) with w < 0 gives theta > pi: make w >= 0 first "
-                "(q and -q are the same rotation)")
-    expected = rotations.quat_to_rotvec(q)
-    if theta == 0.0 and float(np.linalg.norm(expected)) > 0.0:
-        return "a tiny rotation returned as zero (theta from acos(w) loses it; use atan2(|v|, w))"
-    if tiny and float(np.linalg.norm(v - expected)) > TINY_REL_TOL * float(np.linalg.norm(expected)) \
-            and _try(judge_rotvec, q, v):
-        return "a tiny rotation computed inaccurately (theta = 2 acos(w) loses it; use atan2(|v|, w))"
-    if _try(judge_rotvec, q, np.radians(v), tiny):
-        return "degrees returned where radians are expected"
-    for text, qq in _w_first_inputs(q):
-        if _try(judge_rotvec, qq, v, tiny):
-            return text
-    if _try(judge_rotvec, q, v * 2.0, tiny) or _try(judge_rotvec, q, v * 0.5, tiny):
-        return "theta or theta/2 mixed up (the vector is twice or half as long)"
-    if _try(judge_rotvec, q, -v, tiny):
-        return "the inverse rotation (conjugate quaternion or transposed matrix)"
-    return ""
+    out = []
+    if theta > _PI + slack and _matrix_error(rotations.rotvec_to_matrix(v), R) <= ROT_TOL:
+        out.append(THETA_PAST_PI)
+    if _try(judge_rotvec, q, np.radians(v), tiny, slack):
+        out.append(DEGREES)
+    if ordered:
+        for text, qq in _w_first_inputs(q):
+            if _try(judge_rotvec, qq, v, tiny, slack):
+                out.append(text)
+                break
+    qu = np.asarray(q, dtype=float) / float(np.linalg.norm(q))
+    xyz, w = qu[:3], float(qu[3])
+    if _close(v, xyz, tiny) or _close(v, -xyz, tiny):
+        out.append(VECTOR_PART)
+    if w != 0.0 and _close(v, xyz / w, tiny):
+        out.append(GIBBS)
+    nx = float(np.linalg.norm(xyz))
+    if nx > 0.0 and not tiny and (_close(v, xyz / nx) or _close(v, -xyz / nx)):
+        out.append(AXIS_ONLY)
+    if _try(judge_rotvec, q, v * 2.0, tiny, slack) or _try(judge_rotvec, q, v * 0.5, tiny, slack):
+        out.append(HALF_OR_TWICE)
+    if _try(judge_rotvec, q, -v, tiny, slack):
+        out.append(INVERSE)
+    return out
 
 
-def _judge_and_diagnose(service: str):
+def causes_quat(R, answer, error_text: str = "", tiny: bool = False, ordered: bool = True,
+                slack: float = RANGE_SLACK) -> List[str]:
+    """Every usual mistake a wrong rotmat2quat answer equals ([] if none): w-first (when the
+    response layout is ordered), not normalised, the inverse rotation."""
+    if error_text or not isinstance(answer, (tuple, list, np.ndarray)):
+        return []
+    try:
+        a = np.asarray(answer, dtype=float)
+    except (TypeError, ValueError):
+        return []
+    if a.shape != (4,) or not np.isfinite(a).all():
+        return []
+    out = []
+    if ordered and _try(judge_quat, R, np.roll(a, -1)):
+        out.append(QUAT_W_FIRST)
+    n = float(np.linalg.norm(a))
+    if n > 0 and abs(n - 1.0) > UNIT_TOL and _try(judge_quat, R, a / n):
+        out.append(QUAT_NOT_UNIT)
+    if _try(judge_quat, R, a * np.array([-1.0, -1.0, -1.0, 1.0])):
+        out.append(QUAT_INVERSE)
+    return out
+
+
+def diagnose_zyx(q, answer, error_text: str = "", tiny: bool = False, ordered: bool = True) -> str:
+    """The most specific usual mistake a wrong quat2zyx answer equals, or "" (see causes_zyx)."""
+    found = causes_zyx(q, answer, error_text, tiny, ordered)
+    return found[0] if found else ""
+
+
+def diagnose_rotvec(q, answer, error_text: str = "", tiny: bool = False, ordered: bool = True) -> str:
+    """The most specific usual mistake a wrong quat2rodrigues answer equals, or "" (see
+    causes_rotvec)."""
+    found = causes_rotvec(q, answer, error_text, tiny, ordered)
+    return found[0] if found else ""
+
+
+def _judge_and_causes(service: str):
     if service == "quat2zyx":
-        return judge_zyx, diagnose_zyx
+        return judge_zyx, causes_zyx
     if service == "quat2rodrigues":
-        return judge_rotvec, diagnose_rotvec
+        return judge_rotvec, causes_rotvec
     if service == "rotmat2quat":
-        return judge_quat, (lambda R, a, e="", tiny=False: "")
-    raise ValueError("unknown service %r" % service)
+        return judge_quat, causes_quat
+    raise ValueError("unknown service %r (expected one of %s)" % (service, ", ".join(Q4_SERVICES)))
 
 
 def _cases(n):
     return "case" if n == 1 else "cases"
 
 
-def grade_rotation_service(service: str, part: str, cases: Sequence[RotationCase],
-                           answers: Sequence) -> List[Check]:
+def _majority(explained: List[List[str]], shown: int = 3) -> str:
+    """The cause explaining the most of ``explained`` (one list of causes per case), when it
+    explains more than half of them; causes explaining the same number are joined with "; or "
+    (at most ``shown``), in the order first met.  "" when no cause explains more than half."""
+    n = len(explained)
+    counts: Dict[str, int] = {}
+    order: List[str] = []
+    for found in explained:
+        for c in found:
+            if c not in counts:
+                counts[c] = 0
+                order.append(c)
+            counts[c] += 1
+    best = max(counts.values()) if counts else 0
+    if 2 * best <= n:
+        return ""
+    return "; or ".join([c for c in order if counts[c] == best][:shown])
+
+
+def grade_rotation_service(service: str, part: str, cases: Sequence[RotationCase], answers: Sequence,
+                           request_layout: Optional[Layout] = None,
+                           response_layout: Optional[Layout] = None) -> List[Check]:
     """One Check per category of ``cases`` (in ROTATION_CATEGORIES order).
 
     service: "quat2zyx", "quat2rodrigues" or "rotmat2quat".  answers[k]: the numbers returned
     for cases[k], or a str saying why there is none ("service error: ...", "timeout after 2 s").
-    A category fails when any case fails; NON_UNIT failures are advice; answers right but less
-    precise than PRECISION_TOL make the category ADVICE.  The diagnosis is the mistake most
-    failing cases of the category match.
+    request_layout: where the request puts the input (None: float64, order a convention); each
+    answer is judged against ``request_layout.delivered(case.value)``.  response_layout: where
+    the answer came from (None: float64); gives the range slack and the precision tolerance.
+
+    Status of a category: FAIL when any case fails (ADVICE for NON_UNIT), else ADVICE when any
+    case is right but imprecise or has advice (a tiny rotation lost), else PASS.  The diagnosis
+    (the "likely cause") is named only when one cause explains more than half of the
+    category's failing cases (see :func:`causes_zyx`); for an ADVICE category, the advice most
+    of its advised cases share.
     """
-    judge, diagnose = _judge_and_diagnose(service)
+    judge, causes = _judge_and_causes(service)
+    slack = response_layout.range_slack if response_layout is not None else RANGE_SLACK
+    precision = response_layout.precision_tol if response_layout is not None else PRECISION_TOL
+    if service == "rotmat2quat":
+        ordered = response_layout.ordered if response_layout is not None else True
+    else:
+        ordered = request_layout.ordered if request_layout is not None else True
+    width = 4 if service == "rotmat2quat" else 3
+    values = [request_layout.delivered(c.value) if request_layout is not None else tuple(c.value)
+              for c in cases]
+    pair_tol = max(1e-6, 4.0 * slack)
     checks = []
     order = [c for c in ROTATION_CATEGORIES if any(k.category == c for k in cases)]
     labels = {k.label: i for i, k in enumerate(cases)}
     for cat in order:
+        tiny = cat == TINY
         idx = [i for i, k in enumerate(cases) if k.category == cat]
         failures: List[Failure] = []
+        explained: List[List[str]] = []
         imprecise = []
+        advised: List[List[str]] = []
+        failed_w = []
         worst = 0.0
-        votes = {}
         for i in idx:
-            case, answer = cases[i], answers[i]
-            given = format_numbers(case.value)
+            case, answer, value = cases[i], answers[i], values[i]
+            given = format_numbers(value)
             if isinstance(answer, str):
-                expected = judge(case.value, (0.0,) * (4 if service == "rotmat2quat" else 3)).expected
-                note = diagnose(case.value, None, answer)
+                expected = judge(value, (0.0,) * width).expected
+                found = causes(value, None, answer)
+                note = found[0] if found else ""
                 failures.append(Failure(case.label, given, answer, format_numbers(expected), "no answer", note))
-                votes[note] = votes.get(note, 0) + 1
+                explained.append(found)
+                failed_w.append(value[3] if width == 3 else 0.0)
                 worst = math.inf
                 continue
-            v = judge(case.value, answer, tiny=(cat == TINY))
+            v = judge(value, answer, tiny=tiny, slack=slack, precision=precision)
             worst = max(worst, v.error)
-            note = ""
             if v.ok and case.pair and service != "rotmat2quat":
                 other = answers[labels[case.pair]]
                 if not isinstance(other, str) and _finite3(other):
                     diff = float(np.max(np.abs(np.subtract(answer, other))))
-                    angle = abs(rotations.quat_to_zyx(case.value)[1]) if service == "quat2zyx" else 0.0
-                    half = service == "quat2rodrigues" and abs(float(np.linalg.norm(answer)) - _PI) < 1e-9
-                    if diff > 1e-6 and angle < _PI / 2 - 1e-6 and not half:
+                    angle = abs(rotations.quat_to_zyx(value)[1]) if service == "quat2zyx" else 0.0
+                    half = (service == "quat2rodrigues"
+                            and abs(float(np.linalg.norm(answer)) - _PI) < 1e-9 + 2.0 * slack)
+                    if diff > pair_tol and angle < _PI / 2 - 1e-6 and not half:
                         v = Verdict(False, diff, v.expected, "q and -q give different answers (by %.3g)" % diff)
             if not v.ok:
-                note = diagnose(case.value, answer, tiny=(cat == TINY))
+                found = causes(value, answer, tiny=tiny, ordered=ordered, slack=slack)
                 failures.append(Failure(case.label, given, format_numbers(answer), format_numbers(v.expected),
-                                        v.why, note))
-                votes[note] = votes.get(note, 0) + 1
-            elif not v.precise:
+                                        v.why, found[0] if found else ""))
+                explained.append(found)
+                failed_w.append(value[3] if width == 3 else 0.0)
+            elif not v.precise or v.advice:
                 imprecise.append((case.label, v.error))
+                advised.append([v.advice] if v.advice else [])
         n = len(idx)
-        diagnosis = ""
-        named = {k: c for k, c in votes.items() if k}
-        if named:
-            diagnosis = max(named, key=lambda k: (named[k], k))
+        diagnosis = _majority(explained) if failures else ""
+        if diagnosis:
+            # each case's note: the category's cause when it explains that case too
+            named = diagnosis.split("; or ")
+            for f, found in zip(failures, explained):
+                shared = [c for c in named if c in found]
+                if shared:
+                    f.note = shared[0]
         if failures:
             status = ADVICE if cat in ADVICE_CATEGORIES else FAIL
             summary = "%d of %d %s wrong" % (len(failures), n, _cases(n))
             if cat in ADVICE_CATEGORIES:
                 summary += " (advice only: the coursework does not ask for non-unit input)"
+                if cat == NON_UNIT and width == 3 and all(w < 0 for w in failed_w) \
+                        and any(cases[i].value[3] > 0 for i in idx):
+                    summary += "; only inputs with w < 0 fail (see the w < 0 category)"
         elif imprecise:
             status = ADVICE
             label, err = max(imprecise, key=lambda t: t[1])
-            summary = ("%d %s right, %d less precise than %.0e (worst %.3g at %s)"
-                       % (n, _cases(n), len(imprecise), PRECISION_TOL, err, label))
+            if tiny:
+                summary = ("%d %s right as matrices, %d lost or imprecise as tiny rotations "
+                           "(worst relative error %.3g at %s)" % (n, _cases(n), len(imprecise), err, label))
+            else:
+                summary = ("%d %s right, %d less precise than %.0e (worst %.3g at %s)"
+                           % (n, _cases(n), len(imprecise), precision, err, label))
+            diagnosis = _majority(advised)
             if cat in (GIMBAL, NEAR_GIMBAL):
                 diagnosis = "precision lost next to gimbal lock (asin is ill-conditioned near +-1; use atan2)"
         else:
@@ -408,3 +703,74 @@ def grade_rotation_service(service: str, part: str, cases: Sequence[RotationCase
         checks.append(Check(part, cat, status, summary, failures, diagnosis, cases=n))
     return checks
 
+
+# --------------------------------------------------------------------------------------------
+# which service is which
+# --------------------------------------------------------------------------------------------
+_ZYX_WORDS = ("zyx", "euler", "rpy")
+_ROD_WORDS = ("rod", "rotvec", "rotation_vector", "axis")
+_MAT_WORDS = ("rotmat", "matrix", "mat2", "matto", "2quat", "toquat")
+
+
+def _maybe(fields, role) -> Optional[Layout]:
+    try:
+        return map_layout(fields, role)
+    except LayoutError:
+        return None
+
+
+def classify_service(name: str, srv_type: str, request_fields, response_fields
+                     ) -> Optional[Tuple[str, Layout, Layout]]:
+    """Which Q4 service an advertised service is, from what its request and response map onto.
+
+    name: the service name ("/quat2zyx"); srv_type: its type ("cw1q4_srv/quat2zyx");
+    request_fields, response_fields: ``(name, type)`` pairs as for :func:`map_layout`.
+    Returns (kind, request_layout, response_layout), kind one of Q4_SERVICES, or None.
+
+    * request a quaternion and response three numbers: "quat2zyx" or "quat2rodrigues", told
+      apart by the words of the name and the type (zyx, euler, rpy -> zyx; rod, rotvec,
+      rotation_vector, axis -> rodrigues; so /quatozyx and /quattorodrigues too) or a response of
+      roll, pitch, yaw (-> zyx);
+    * request nine matrix numbers (any matrix layout, rows included) and response a quaternion:
+      "rotmat2quat";
+    * when the fields fit more than one (a float64[] request and response), the words of the
+      name and the type decide (rotmat, matrix, toquat, 2quat -> rotmat2quat).
+
+    None when the fields map onto nothing, or the words do not tell the candidates apart (both
+    zyx and rodrigues words, or none): never a guess.
+    """
+    text = ("%s %s" % (name, srv_type)).lower()
+    req_q = _maybe(request_fields, "quaternion")
+    req_m = _maybe(request_fields, "matrix")
+    res_zyx = _maybe(response_fields, "zyx")
+    res_vec = _maybe(response_fields, "vector")
+    res_q = _maybe(response_fields, "quaternion")
+    zyx_words = any(w in text for w in _ZYX_WORDS)
+    rod_words = any(w in text for w in _ROD_WORDS)
+    mat_words = any(w in text for w in _MAT_WORDS)
+    candidates = []          # (kind, request layout, response layout, named by words)
+    if req_q is not None and (res_zyx is not None or res_vec is not None):
+        named_rpy = res_zyx is not None and res_vec is None      # roll, pitch, yaw
+        zyx = zyx_words or named_rpy
+        if zyx and not rod_words:
+            candidates.append(("quat2zyx", req_q, res_zyx if res_zyx is not None else res_vec, True))
+        elif rod_words and not zyx and res_vec is not None:
+            candidates.append(("quat2rodrigues", req_q, res_vec, True))
+        elif not (zyx or rod_words):
+            candidates.append(("quat2zyx or quat2rodrigues", req_q, res_vec, False))
+        else:
+            return None
+    if req_m is not None and res_q is not None:
+        candidates.append(("rotmat2quat", req_m, res_q, mat_words))
+    named = [c for c in candidates if c[3]]
+    if len(candidates) == 1 and candidates[0][3]:
+        kind, lin, lout, _ = candidates[0]
+    elif len(candidates) == 1 and candidates[0][0] == "rotmat2quat":
+        kind, lin, lout, _ = candidates[0]          # the fields alone say it: 9 numbers -> quaternion
+    elif len(named) == 1:
+        kind, lin, lout, _ = named[0]
+    else:
+        return None
+    if kind not in Q4_SERVICES:
+        return None
+    return kind, lin, lout
