@@ -178,7 +178,11 @@ def assign_questions(sets: List[FrameSet], patterns: Dict[str, str], command_of,
             continue
         cmd = command_of(fs.publisher)
         by_file = ck.part_for_file(fs.program) if fs.program else None
-        rules = [(q, "the --frames option") for q, pat in patterns.items() if pat == fs.pattern]
+        told = [p[1:] for p in (cmd.parts if cmd is not None and cmd.declared else ()) if p in ("q5b", "q5d")]
+        told += [by_file[1:]] if by_file in ("q5b", "q5d") else []
+        # a pattern given for both questions: the one the node's command or file tells
+        rules = sorted(((q, "the --frames option") for q, pat in patterns.items() if pat == fs.pattern),
+                       key=lambda r: r[0] not in told)
         if cmd is not None and cmd.declared:
             rules += [(p[1:], "the command that started its node") for p in cmd.parts if p in ("q5b", "q5d")]
         if by_file in ("q5b", "q5d"):

@@ -1,0 +1,141 @@
+#!/usr/bin/python3
+"""Benchmark of check_submission.py: what one submission's whole check costs.
+
+Part C1  the whole check (start the nodes and a roscore, find the parts, grade, stop) of
+         fixture submissions (test/fixtures/submissions/msgs_layout): the correct nodes in the
+         template's layout, a student-style 5b node (joints by index, Time.now() stamps, one
+         sendTransform per frame), a 5b node flooding /tf at full speed, a 5d node that dies at
+         import; wall seconds (median of the runs), the phases, the checker's peak memory.
+Part C2  a missing part: --q5d expected with no 5d node started, against the same check
+         without --q5d; the difference is what the missing part costs (compare --wait).
+
+Each check starts its own roscore on a free loopback port.  The fixture stack is built once in
+a temporary catkin workspace.
+
+Usage:  python scripts/bench/bench_checker.py [--quick] [--runs N]
+Raw figures go to bench/bench_checker.json.
+"""
+import os
+import re
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import benchlib as bl  # noqa: E402
+
+CHECKER = str(bl.REPO / "scripts" / "check_submission.py")
+STACK = bl.REPO / "test" / "fixtures" / "submissions" / "msgs_layout"
+# Runs the checker and prints its own peak resident memory (ru_maxrss, KiB) on stderr.
+WRAPPER = ("import resource, runpy, sys\n"
+           "sys.argv = [sys.argv[1]] + sys.argv[2:]\n"
+           "try:\n    runpy.run_path(sys.argv[0], run_name='__main__')\n"
+           "finally:\n    sys.stderr.write('peak_rss_kib %d\\n' % resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n")
+Q4 = "q4=rosrun cw1q4 cw1q4_node.py"
+B = "q5b=rosrun cw1q5 cw1q5b_node.py"
+D = "q5d=rosrun cw1q5 cw1q5d_node.py"
+SUBMISSIONS = [
+    ("correct (template layout)", [Q4, B, D], []),
+    ("student style 5b (index, Time.now(), 5 sendTransform)", [Q4, "q5b=rosrun cw1q5 cw1q5b_node_student.py", D], []),
+    ("5b node flooding /tf", [Q4, "q5b=rosrun cw1q5 cw1q5b_node_flood.py", D], []),
+    ("5d node dies at import", [Q4, B, "q5d=rosrun cw1q5 cw1q5d_node_syntax.py"], []),
+]
+
+
+def build_stack(tmp):
+    """The fixture stack in a catkin workspace of its own; the environment of its devel space."""
+    ws = os.path.join(tmp, "ws")
+    shutil.copytree(str(STACK), os.path.join(ws, "src"))
+    for root, _, files in os.walk(os.path.join(ws, "src")):
+        for name in files:
+            if name.endswith(".py"):
+                os.chmod(os.path.join(root, name), 0o755)
+    env = {k: v for k, v in os.environ.items() if k not in bl.CALLER_ROS_VARS}
+    log = os.path.join(tmp, "build.log")
+    with open(log, "w") as out:
+        rc = subprocess.call(["catkin_make", "-C", ws, "-DPYTHON_EXECUTABLE=/usr/bin/python3",
+                              "-DCATKIN_ENABLE_TESTING=OFF"], stdout=out, stderr=subprocess.STDOUT, env=env)
+    if rc != 0:
+        raise SystemExit("catkin_make of the fixture stack failed, see %s" % log)
+    dump = subprocess.run(["bash", "-c", 'source "$1/devel/setup.bash" && env -0', "bash", ws],
+                          stdout=subprocess.PIPE, check=True, env=env).stdout.decode()
+    return dict(item.split("=", 1) for item in dump.split("\0") if "=" in item)
+
+
+def check_once(env, runs, options, tmp):
+    """(wall s, {phase: s}, peak RSS MiB, exit status, verdicts) of one check."""
+    port = bl.free_port()
+    child = dict(env, ROS_MASTER_URI="http://127.0.0.1:%d" % port, ROS_IP="127.0.0.1",
+                 ROS_HOME=os.path.join(tmp, "ros"), ROS_LOG_DIR=os.path.join(tmp, "ros", "log"))
+    args = [sys.executable, "-c", WRAPPER, CHECKER, "--verbose", *options]
+    for r in runs:
+        args += ["--run", r]
+    t = time.perf_counter()
+    proc = subprocess.run(args, env=child, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=600)
+    wall = time.perf_counter() - t
+    phases = dict((m.group(1), float(m.group(2))) for m in re.finditer(r"(\w+) ([\d.]+) s", _line(proc.stderr, "check_submission:")))
+    rss = int(_line(proc.stderr, "peak_rss_kib").split()[-1] or 0) / 1024.0
+    verdicts = re.findall(r"^(Q\S+(?: \S+)?)\s+verdict: (\w+)", proc.stdout, re.M)
+    return wall, phases, rss, proc.returncode, ", ".join("%s %s" % v for v in verdicts)
+
+
+def _line(text, start):
+    for line in text.splitlines():
+        if line.startswith(start):
+            return line
+    return ""
+
+
+def main():
+    p = bl.parser(__doc__.splitlines()[0])
+    p.add_argument("--runs", type=int, default=3, help="checks per submission (default 3; --quick: 1)")
+    args = p.parse_args()
+    runs = 1 if args.quick else args.runs
+    info = bl.machine_info()
+    bl.print_machine(info)
+    tmp = tempfile.mkdtemp(prefix="cw1_bench_checker_")
+    try:
+        env = build_stack(tmp)
+        c1 = bl.Table("Part C1 - one submission's whole check",
+                      ["submission", "wall s (median)", "start", "discover", "Q4", "Q5", "stop",
+                       "peak memory MiB", "exit", "verdicts"],
+                      note="%d check(s) each; start = roscore and the nodes, discover = until every "
+                           "expected part is found, stop = every process tree ended. Target: a correct "
+                           "submission <= 10 s; a node flooding /tf <= 2x that and <= 200 MiB." % runs)
+        figures = {}
+        chosen = SUBMISSIONS[:1] + SUBMISSIONS[2:3] if args.quick else SUBMISSIONS
+        for label, cmds, options in chosen:
+            results = [check_once(env, cmds, options, tmp) for _ in range(runs)]
+            walls = [r[0] for r in results]
+            med = sorted(results, key=lambda r: r[0])[len(results) // 2]
+            ph = med[1]
+            c1.add(label, "%.2f" % statistics.median(walls), *("%.2f" % ph.get(k, float("nan")) for k in
+                                                               ("start", "discover", "grade_q4", "grade_q5", "stop")),
+                   "%.0f" % max(r[2] for r in results), med[3], med[4])
+            figures[label] = {"walls": walls, "phases": ph, "peak_rss_mib": max(r[2] for r in results),
+                              "exit": med[3], "verdicts": med[4]}
+        c1.print()
+        tables = [c1]
+        if not args.quick:
+            wait = 10.0
+            c2 = bl.Table("Part C2 - a missing part",
+                          ["check", "wall s (median)", "exit", "verdicts"],
+                          note="Q4 and 5b started; with --q5d the 5d part is expected and missing "
+                               "(--wait %g). Target: a missing part costs at most one --wait." % wait)
+            for label, options in (("without --q5d", []), ("with --q5d (missing)", ["--q5d"])):
+                results = [check_once(env, [Q4, B], ["--wait", str(wait)] + options, tmp) for _ in range(runs)]
+                c2.add(label, "%.2f" % statistics.median(r[0] for r in results), results[0][3], results[0][4])
+                figures[label] = {"walls": [r[0] for r in results], "exit": results[0][3]}
+            c2.print()
+            tables.append(c2)
+        bl.save_json("bench_checker", {"machine": info, "quick": args.quick, "figures": figures,
+                                       "tables": [t.as_dict() for t in tables]}, args.out_dir)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()
