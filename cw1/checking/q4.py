@@ -577,6 +577,10 @@ def _cases(n):
     return "case" if n == 1 else "cases"
 
 
+#: Share of a service's failing cases one cause must explain to name every category.
+SERVICE_CAUSE_SHARE = 0.8
+
+
 def _majority(explained: List[List[str]], shown: int = 3) -> str:
     """The cause explaining the most of ``explained`` (one list of causes per case), when it
     explains more than half of them; causes explaining the same number are joined with "; or "
@@ -625,6 +629,7 @@ def grade_rotation_service(service: str, part: str, cases: Sequence[RotationCase
               for c in cases]
     pair_tol = max(1e-6, 4.0 * slack)
     checks = []
+    service_wide: List[Tuple[str, List[str]]] = []
     order = [c for c in ROTATION_CATEGORIES if any(k.category == c for k in cases)]
     labels = {k.label: i for i, k in enumerate(cases)}
     for cat in order:
@@ -645,6 +650,8 @@ def grade_rotation_service(service: str, part: str, cases: Sequence[RotationCase
                 note = found[0] if found else ""
                 failures.append(Failure(case.label, given, answer, format_numbers(expected), "no answer", note))
                 explained.append(found)
+                if cat not in ADVICE_CATEGORIES:
+                    service_wide.append((cat, found))
                 failed_w.append(value[3] if width == 3 else 0.0)
                 worst = math.inf
                 continue
@@ -665,6 +672,9 @@ def grade_rotation_service(service: str, part: str, cases: Sequence[RotationCase
                                         v.why, found[0] if found else ""))
                 explained.append(found)
                 failed_w.append(value[3] if width == 3 else 0.0)
+                if cat not in ADVICE_CATEGORIES:
+                    service_wide.append((cat, found if ordered else
+                                         causes(value, answer, tiny=tiny, ordered=True, slack=slack)))
             elif not v.precise or v.advice:
                 imprecise.append((case.label, v.error))
                 advised.append([v.advice] if v.advice else [])
@@ -701,7 +711,35 @@ def grade_rotation_service(service: str, part: str, cases: Sequence[RotationCase
             status = PASS
             summary = "%d %s right (worst error %.2g)" % (n, _cases(n), worst)
         checks.append(Check(part, cat, status, summary, failures, diagnosis, cases=n))
+    _service_cause(checks, service_wide, ordered)
     return checks
+
+
+def _service_cause(checks: List[Check], failing: List[Tuple[str, List[str]]], ordered: bool):
+    """One cause for the whole service when it explains nearly all of its failing cases
+    (:data:`SERVICE_CAUSE_SHARE` of them, at least three): it then names every failing category
+    in which it explains more than half, instead of a coincidence of that category's few cases.
+    A w-first cause for a request whose fields are named (``ordered`` False) must explain every
+    failing case."""
+    n = len(failing)
+    if n < 3:
+        return
+    counts: Dict[str, int] = {}
+    for _, found in failing:
+        for c in set(found):
+            counts[c] = counts.get(c, 0) + 1
+    if not counts:
+        return
+    best = max(counts, key=lambda c: (counts[c], -len(c)))
+    need = n if ("w-first" in best and not ordered) else SERVICE_CAUSE_SHARE * n
+    if counts[best] < need:
+        return
+    for check in checks:
+        if check.status != FAIL:
+            continue
+        mine = [found for cat, found in failing if cat == check.name]
+        if mine and 2 * sum(best in found for found in mine) > len(mine):
+            check.diagnosis = best
 
 
 # --------------------------------------------------------------------------------------------

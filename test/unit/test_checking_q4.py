@@ -307,7 +307,7 @@ def test_degrees_named():
     assert checks[ck.TINY].status == ck.FAIL and "degrees" in checks[ck.TINY].diagnosis
 
 
-def test_w_first_named_only_for_ordered_requests():
+def test_w_first_named_for_named_fields_only_when_it_explains_everything():
     for service, fn in (("quat2zyx", scipy_zyx), ("quat2rodrigues", scipy_rotvec)):
         def w_first(q, fn=fn):
             return fn(np.roll(q, -1))                   # (x, y, z, w) taken as (w, x, y, z)
@@ -316,7 +316,17 @@ def test_w_first_named_only_for_ordered_requests():
         assert "w-first" in checks[ck.RANDOM].diagnosis
         checks = grade(service, w_first, ARRAY, OUT64)
         assert "w-first" in checks[ck.RANDOM].diagnosis
-        checks = grade(service, w_first, BY_NAME, OUT64)  # fields read by name: never w-first
+        # fields named x, y, z, w: w-first only when it explains every failing answer of the
+        # service (a node that unpacks the named fields in the wrong order) ...
+        checks = grade(service, w_first, BY_NAME, OUT64)
+        assert checks[ck.RANDOM].status == ck.FAIL
+        assert "w-first" in checks[ck.RANDOM].diagnosis
+        # ... never when some failing answers are something else
+        rng = np.random.default_rng(7)
+
+        def mostly_w_first(q, fn=fn):
+            return fn(np.roll(q, -1)) if rng.uniform() < 0.7 else np.add(fn(q), 0.5)
+        checks = grade(service, mostly_w_first, BY_NAME, OUT64)
         assert checks[ck.RANDOM].status == ck.FAIL
         assert all("w-first" not in c.diagnosis for c in checks.values())
 

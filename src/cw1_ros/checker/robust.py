@@ -181,12 +181,13 @@ def half_turn_frames(run: Q5Run, sets: List[FrameSet], arm, live: Liveness) -> D
             if crash:
                 out[fs] = _crash_row(fs, "half-turn frames", "at %s" % label, crash)
                 continue
-        pred = fit.predict(q) if fit is not None else None
+        # the node's own frames at q, when its frames are those of one DH chain
+        pred = fit.predict(q) if fit is not None and fit.constant(ck.POS_TOL, ck.ANG_TOL) else None
         words = half_turn_words(pred, F)
         if not words:
-            out[fs] = _row(fs, "half-turn frames", ck.PASS, "right at %s (a frame at 180 deg)" % label)
+            out[fs] = _row(fs, "half-turn frames", ck.PASS, "right at %s" % label)
             continue
         nan = F is not None and nan_rotations(F)
-        out[fs] = _row(fs, "half-turn frames", ck.ADVICE, "at %s (a frame at 180 deg): %s" % (label, words),
+        out[fs] = _row(fs, "half-turn frames", ck.ADVICE, "at %s: %s" % (label, words),
                        ROTMAT2Q_CAUSE if (nan or F is None or pred is not None) else "")
     return out

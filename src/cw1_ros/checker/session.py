@@ -332,9 +332,12 @@ class Session:
             else:
                 seen = self.rec.frames_of() if self.rec is not None else {}
                 frames = sorted("%s (from %s)" % (f, pub) for pub, fr in seen.items() for f in fr)[:20]
-                detail = "no five frames <prefix>1..5 under %s for Q%s within %g s of joint states (%d sent); " \
-                         "frames seen: %s" % (self.opts.base_frame, key[1:], self.opts.wait,
-                                               self.sender.count if self.sender else 0, ", ".join(frames) or "none")
+                if procs and len(dead) == len(procs):
+                    detail = "its node ended before five frames <prefix>1..5 under %s appeared" % self.opts.base_frame
+                else:
+                    detail = "no five frames <prefix>1..5 under %s for Q%s within %g s of joint states (%d sent)" % (
+                        self.opts.base_frame, key[1:], self.opts.wait, self.sender.count if self.sender else 0)
+                detail += "; frames seen: %s" % (", ".join(frames) or "none")
                 cause = ""
                 for p in procs:
                     if not p.exited_early:
