@@ -61,7 +61,7 @@ __all__ = [
     "POS_TOL", "ANG_TOL", "HALF_TURN_TOL", "HOME_STACK_5B", "LINK_DISTANCES_5B", "GRIPPER_JOINTS",
     "GRIPPER_POSITIONS", "EXTRA_JOINTS", "TEMPLATE_FRAMES",
     "template_joint_state", "shuffled_joint_state", "joint_state_order",
-    "joint_configurations", "near_half_turn", "kinematics_readings", "half_turn_reading",
+    "joint_configurations", "near_half_turn", "kinematics_readings", "half_turn_reading", "half_turn_readings",
     "ChainFit", "fit_chain", "frames_error",
     "ReferenceArm", "reference_arm", "grade_5b", "grade_5d", "diagnose_frames",
     "frame_sets", "question_from_home", "part_for_file",
@@ -302,22 +302,40 @@ def half_turn_reading(kind: str, arm: Optional["ReferenceArm"] = None) -> Tuple[
     joint moved (arm_joint_5 first, then 4 .. 1) until one frame (5 first) is a half turn.
     Returns (label, q).  ValueError for another kind (or when none is found).
     """
+    return half_turn_readings(kind, arm)[0]
+
+
+def half_turn_readings(kind: str, arm: Optional["ReferenceArm"] = None) -> List[Tuple[str, np.ndarray]]:
+    """The readings of :func:`half_turn_reading`, and for 5b a second one away from home.
+
+    A 180 deg rotation where every matrix entry is exact (5b's home) can come out right from an
+    arccos-of-the-trace helper by a rounding accident; the same helper at a half turn reached
+    through other joint angles gives a wrong axis.  kind "5b": home, then (from the middle of the
+    5d limits, the readings the checker sends to both arms) one joint moved until a frame of
+    YOUBOT_5B (5 first) is a half turn.  kind "5d": one reading, as :func:`half_turn_reading`.
+    ValueError for another kind (or when none is found).
+    """
+    if kind not in ("5b", "5d"):
+        raise ValueError("kind: expected '5b' or '5d', got %r" % (kind,))
+    out = []
     if kind == "5b":
         q = np.zeros(len(JOINT_NAMES))
         frames = [i + 1 for i, a in enumerate(_angles(dh.fkine(YOUBOT_5B, q))) if _PI - a <= 1e-12]
-        return ("home: frames %s of the 5b model at 180 deg" % " and ".join(map(str, frames)), q)
-    if kind != "5d":
-        raise ValueError("kind: expected '5b' or '5d', got %r" % (kind,))
-    model = arm.model if arm is not None else YOUBOT_5D
+        out.append(("home: frames %s of the 5b model at 180 deg" % " and ".join(map(str, frames)), q))
+    model = YOUBOT_5B if kind == "5b" else (arm.model if arm is not None else YOUBOT_5D)
     lower = arm.chain.lower if arm is not None else YOUBOT_5D.lower
     upper = arm.chain.upper if arm is not None else YOUBOT_5D.upper
     lo, hi = _limits(lower, upper)
     base = 0.5 * (lo + hi)
+    what = "the 5b model" if kind == "5b" else "the 5d reference"
     for k in range(4, -1, -1):
         for j in range(k, -1, -1):
             q = _half_turn_on_joint(model, base, j, k, lo[j], hi[j])
             if q is not None:
-                return ("%s = %.6f rad: frame %d of the 5d reference at 180 deg" % (JOINT_NAMES[j], q[j], k + 1), q)
+                out.append(("%s = %.6f rad: frame %d of %s at 180 deg" % (JOINT_NAMES[j], q[j], k + 1, what), q))
+                return out
+    if out:
+        return out
     raise ValueError("no reading within the limits puts a 5d reference frame at 180 deg")
 
 

@@ -1,71 +1,46 @@
 #!/usr/bin/python3
-"""check_submission.py on test submissions (included by check_submissions.test).
+"""check_submission.py on fixture submissions (included by check_submissions.test).
 
-test/fixtures/submissions holds two stacks in the course template's layout (cw1q4, cw1q4_srv,
-cw1q5), with two different srv field layouts.  Each is copied into a temporary catkin workspace
-and built there (never with this package).  The submission is the stack plus the node programs
-the checker runs: the correct ones (cw1q4_node.py, cw1q5b_node.py, cw1q5d_node.py) or a variant
-carrying one mistake (cw1q4_node_asin.py, ...).  The checker must pass the correct submission,
-fail each faulty one in its category (and no other) and name the mistake in its report.
+test/fixtures/submissions holds stacks in the course template's layout (cw1q4, cw1q4_srv,
+cw1q5) with several srv layouts, and node programs that each carry one pattern real submissions
+show (README.md there).  Each stack is copied into a temporary catkin workspace and built there
+(never with this package).  A check runs three node programs at once, one per part, the way a
+marker runs a submission; each test asserts, per part, the verdict, the check that fails or
+advises and the words of its named cause (from the --json result and the report), not only the
+exit status.
 """
+import json
 import os
 import shutil
 import stat
 import subprocess
 import sys
 import tempfile
+import time
 import unittest
-import xml.etree.ElementTree as ET
 
+import rosgraph
 import rostest
+
+from support import child_env
 
 PKG = "cw1"
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 CHECKER = os.path.join(ROOT, "scripts", "check_submission.py")
 FIXTURES = os.path.join(ROOT, "test", "fixtures", "submissions")
-
-ZYX, ROD = "Q4 /quat2zyx", "Q4 /quat2rodrigues"
-B, D = "Q5b arm5b_link_{i}", "Q5d arm5d_link_{i}"
-Q4_CATEGORIES = ("identity", "random", "q and -q", "pitch +-90 deg", "pitch within 1e-7 of +-90 deg",
-                 "tiny angles", "half turns", "w < 0")
-Q4_5B_5D = ["--q4", "--q5b", "--q5d"]
-CORRECT_RUNS = ["rosrun cw1q4 cw1q4_node.py", "rosrun cw1q5 cw1q5b_node.py __name:=fk5b",
-                "rosrun cw1q5 cw1q5d_node.py __name:=fk5d"]
-
-# stack, options, commands, failed checks required, failed checks allowed, words of the report
-CASES = {
-    "correct": ("msgs_layout", Q4_5B_5D, CORRECT_RUNS, set(), set(), ["Every check passed."]),
-    "asin": ("msgs_layout", ["--q4"], ["rosrun cw1q4 cw1q4_node_asin.py"],
-             {(ZYX, "pitch +-90 deg")}, {(ZYX, "pitch +-90 deg"), (ZYX, "pitch within 1e-7 of +-90 deg")},
-             ["asin of an argument past +-1"]),
-    "acos": ("msgs_layout", ["--q4"], ["rosrun cw1q4 cw1q4_node_acos.py"],
-             {(ROD, "w < 0"), (ROD, "q and -q")}, {(ROD, "w < 0"), (ROD, "q and -q"), (ROD, "tiny angles")},
-             ["theta = 2 acos(w) with w < 0 gives theta > pi"]),
-    "wfirst": ("msgs_layout", ["--q4"], ["rosrun cw1q4 cw1q4_node_wfirst.py"],
-               {(ZYX, "random"), (ROD, "random")}, {(s, c) for s in (ZYX, ROD) for c in Q4_CATEGORIES},
-               ["quaternion read w-first"]),
-    "degrees": ("msgs_layout", ["--q4"], ["rosrun cw1q4 cw1q4_node_degrees.py"],
-                {(ZYX, "random")}, {(ZYX, c) for c in Q4_CATEGORIES}, ["degrees returned where radians"]),
-    "index": ("msgs_layout", ["--q5b"], ["rosrun cw1q5 cw1q5b_node_index.py"],
-              {(B, "5b geometry (a)")}, {(B, "5b geometry (a)")}, ["joints taken by position index"]),
-    "now": ("msgs_layout", ["--q5b"], ["rosrun cw1q5 cw1q5b_node_now.py"],
-            {(B, "stamps")}, {(B, "stamps")}, ["rospy.Time.now()"]),
-    "seed_5d": ("msgs_layout", ["--q5d"], ["rosrun cw1q5 cw1q5d_node_seed.py"],
-                {(D, "5d DH frames (a)")}, {(D, "5d DH frames (a)")},
-                ["polarity: the frames follow arm_joint_1 and arm_joint_5 turned the other way",
-                 "d1: frame 1 is 0.1470 m above base_link", "d5: frame 5 is 0.2180 m from frame 4"]),
-    "flat_correct": ("flat_layout", [], ["rosrun cw1q4 cw1q4_node.py"], set(), set(),
-                     ["request float64 x, y, z, w; response float64[3] zyx",
-                      "request float64[4] q; response geometry_msgs/Point p"]),
-    "flat_placeholder": ("flat_layout", ["--q4"], ["rosrun cw1q4 cw1q4_node_placeholder.py"],
-                         {(ROD, "field layout")}, {(ROD, "field layout")},
-                         ["cannot map the request of cw1q4_srv/placeholder", "fields seen: geometry_msgs/Point p"]),
-}
+STACKS = ("msgs_layout", "flat_layout", "float32_layout", "rows_layout")
+Q4 = "q4=rosrun cw1q4 %s.py"
+B = "q5b=rosrun cw1q5 %s.py"
+D = "q5d=rosrun cw1q5 %s.py"
+CORRECT = (Q4 % "cw1q4_node", B % "cw1q5b_node", D % "cw1q5d_node")
+KINEMATICS = {"q5b": "5b geometry (a)", "q5d": "5d DH frames (a)"}
+ROBUSTNESS = ("joints by name", "stamps", "tf messages per reading", "unusable joint states", "half-turn frames")
 
 
 def build(stack, workspace):
-    """Copy a test submission into a new workspace, make its node programs executable, build it;
-    returns the environment of its devel/setup.bash (with this test's master)."""
+    """Copy a fixture stack into a new workspace, make its node programs executable (CRLF for
+    cw1q5b_node_crlf.py, as a Windows editor saves it), build it; returns the environment of its
+    devel/setup.bash (with this test's master)."""
     src = os.path.join(workspace, "src")
     os.makedirs(src)
     for package in sorted(os.listdir(os.path.join(FIXTURES, stack))):
@@ -73,101 +48,257 @@ def build(stack, workspace):
         scripts = os.path.join(src, package, "src")
         for name in os.listdir(scripts) if os.path.isdir(scripts) else ():
             path = os.path.join(scripts, name)
+            if name == "cw1q5b_node_crlf.py":
+                with open(path, "rb") as fh:
+                    data = fh.read()
+                with open(path, "wb") as fh:
+                    fh.write(data.replace(b"\n", b"\r\n"))
             os.chmod(path, os.stat(path).st_mode | stat.S_IXUSR | stat.S_IXGRP | stat.S_IXOTH)
     log = os.path.join(workspace, "build.log")
     with open(log, "w") as out:
-        rc = subprocess.call(["catkin_make", "-C", workspace, "-DPYTHON_EXECUTABLE=/usr/bin/python3", "-DCATKIN_ENABLE_TESTING=OFF"],
-                             cwd=workspace, stdout=out, stderr=subprocess.STDOUT)
+        rc = subprocess.call(["catkin_make", "-C", workspace, "-DPYTHON_EXECUTABLE=/usr/bin/python3",
+                              "-DCATKIN_ENABLE_TESTING=OFF"], cwd=workspace, stdout=out, stderr=subprocess.STDOUT,
+                             env=child_env())
     if rc != 0:
         with open(log) as fh:
             raise AssertionError("catkin_make of %s failed:\n%s" % (stack, fh.read()[-3000:]))
     dump = subprocess.run(["bash", "-c", 'source "$1/devel/setup.bash" && env -0', "bash", workspace],
-                          stdout=subprocess.PIPE, check=True).stdout.decode()
+                          stdout=subprocess.PIPE, check=True, env=child_env()).stdout.decode()
     env = dict(item.split("=", 1) for item in dump.split("\0") if "=" in item)
-    for key in ("ROS_MASTER_URI", "ROS_IP", "ROS_HOSTNAME"):     # setup.bash may reset them
-        if key in os.environ:
-            env[key] = os.environ[key]
+    base = child_env()
+    for key in ("ROS_MASTER_URI", "ROS_IP", "PATH"):     # setup.bash may reset them
+        env[key] = base[key]
     return env
 
 
-def run_checker(env, options, commands, tmp, name):
-    """(exit status, output, {(part, check): status}, report text)."""
-    junit, report = os.path.join(tmp, name + ".xml"), os.path.join(tmp, name + ".md")
-    args = [sys.executable, CHECKER, *options, "--timeout", "5", "--junit", junit, "--report", report]
-    for cmd in commands:
-        args += ["--run", cmd]
-    proc = subprocess.run(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=180)
-    statuses = {}
-    if os.path.exists(junit):
-        for case in ET.parse(junit).getroot().iter("testcase"):
-            out = case.find("system-out")
-            status = "FAIL" if case.find("failure") is not None else "ERROR" if case.find("error") is not None \
-                else "ADVICE" if out is not None and (out.text or "").startswith("ADVICE") else "PASS"
-            statuses[(case.get("classname").replace("_", " ", 1), case.get("name"))] = status
-    text = open(report).read() if os.path.exists(report) else ""
-    return proc.returncode, proc.stdout, statuses, text
+def path_without_python():
+    """A PATH with the system's program folders that hold no `python` program (or None when
+    /usr/bin itself has one: python-is-python3)."""
+    dirs = ["/usr/local/sbin", "/usr/local/bin", "/usr/sbin", "/usr/bin", "/sbin", "/bin"]
+    if os.path.exists("/usr/bin/python"):
+        return None
+    return ":".join(d for d in dirs if not os.path.exists(os.path.join(d, "python")))
 
 
 class CheckSubmissionsTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         cls.tmp = tempfile.mkdtemp(prefix="cw1_check_submissions_")
-        cls.env = {stack: build(stack, os.path.join(cls.tmp, stack)) for stack in ("msgs_layout", "flat_layout")}
+        cls.env = {stack: build(stack, os.path.join(cls.tmp, stack)) for stack in STACKS}
+        cls.master = rosgraph.Master("/check_submissions_test")
 
     @classmethod
     def tearDownClass(cls):
         shutil.rmtree(cls.tmp, ignore_errors=True)
 
-    def check(self, name):
-        stack, options, commands, required, allowed, words = CASES[name]
-        rc, out, statuses, report = run_checker(self.env[stack], options, commands, self.tmp, name)
-        failed = {k for k, s in statuses.items() if s in ("FAIL", "ERROR")}
-        self.assertTrue(statuses, out)
-        self.assertEqual(rc, 1 if required else 0, out)
-        self.assertLessEqual(required, failed, out)
-        self.assertLessEqual(failed, allowed, out)
-        for word in words:
-            self.assertIn(word, report, out)
-        return statuses, out
+    # --- running and reading a check -------------------------------------------------------
+    def check(self, runs, stack="msgs_layout", options=(), env=None, name=None):
+        """Run the checker on ``runs``; (exit status, output, {part: part dict}, report text)."""
+        name = name or "check_%d" % int(time.monotonic() * 1000)
+        result, report = os.path.join(self.tmp, name + ".json"), os.path.join(self.tmp, name + ".md")
+        args = [sys.executable, CHECKER, *options, "--timeout", "5", "--json", result, "--report", report,
+                "--logs", os.path.join(self.tmp, name + "_logs")]
+        for r in runs:
+            args += ["--run", r]
+        proc = subprocess.run(args, env=env or self.env[stack], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                              text=True, timeout=300)
+        with open(result) as fh:
+            data = json.load(fh)
+        with open(report) as fh:
+            text = fh.read()
+        self.assertEqual(data["exit_status"], proc.returncode, proc.stdout)
+        self.out = proc.stdout + "\n" + text
+        return proc.returncode, {p["part"]: p for p in data["parts"]}, data
 
+    def assert_part(self, parts, key, verdict, statuses=None, words=None):
+        """The part's verdict; statuses: {check: status} that must hold; words: {check: [words
+        in its detail or cause]}.  With statuses given, every other check of the part passes."""
+        self.assertIn(key, parts, self.out)
+        part = parts[key]
+        self.assertEqual(part["verdict"], verdict, self.out)
+        got = {c["name"]: c for c in part["checks"]}
+        for check, status in (statuses or {}).items():
+            self.assertIn(check, got, self.out)
+            self.assertEqual(got[check]["status"], status, "%s %s\n%s" % (key, check, self.out))
+        if statuses is not None:
+            others = {n: c["status"] for n, c in got.items() if n not in statuses and c["status"] != "pass"}
+            self.assertEqual(others, {}, "%s: checks not expected to fail or advise\n%s" % (key, self.out))
+        for check, ws in (words or {}).items():
+            text = got[check]["detail"] + " " + got[check]["cause"]
+            for w in ws:
+                self.assertIn(w, text, "%s %s\n%s" % (key, check, self.out))
+        return got
+
+    def assert_no_process(self, word):
+        for entry in os.listdir("/proc"):
+            if entry.isdigit():
+                try:
+                    with open("/proc/%s/cmdline" % entry, "rb") as fh:
+                        cmd = fh.read().decode("utf-8", "replace")
+                except OSError:
+                    continue
+                self.assertNotIn(word, cmd, "a process of the check is left: %s" % cmd.replace("\0", " "))
+
+    # --- the correct submission and the usual student node ------------------------------------
     def test_correct_submission_passes_everything(self):
-        statuses, out = self.check("correct")
-        self.assertEqual({s for s in statuses.values()}, {"PASS"}, out)
-        for part in (ZYX, ROD, B, D):
-            self.assertIn((part, "field layout" if part.startswith("Q4") else "frames found"), statuses)
-        self.assertIn((D, "5d joint positions (b)"), statuses)
+        rc, parts, data = self.check(CORRECT)
+        self.assertEqual(rc, 0, self.out)
+        for key in ("q4_zyx", "q4_rodrigues", "q5b", "q5d"):
+            self.assert_part(parts, key, "pass", {})
+        self.assertEqual([p["exit"] for p in data["processes"]], [None, None, None])
+        self.assertIn("Every check passed.", self.out)
 
-    def test_textbook_asin(self):
-        self.check("asin")
+    def test_student_style_passes_its_kinematics_with_three_advice_rows(self):
+        """A right 5b table read by index, Time.now() stamps, one sendTransform per frame, the
+        template's rotmat2q; beside it a quadrant-losing quat2zyx and a 5d frame 5 on arm_link_5."""
+        rc, parts, _ = self.check((Q4 % "cw1q4_node_quadrant", B % "cw1q5b_node_student", D % "cw1q5d_node_link5"))
+        self.assertEqual(rc, 1, self.out)
+        got = self.assert_part(parts, "q5b", "pass",
+                               {"joints by name": "advice", "stamps": "advice", "tf messages per reading": "advice",
+                                "unusable joint states": "advice", "half-turn frames": "advice"},
+                               {"joints by name": ["msg.position[:5]"], "stamps": ["rospy.Time.now()"],
+                                "tf messages per reading": ["5 /tf messages", "sendTransform([t1, ..., t5])"],
+                                "half-turn frames": ["rotmat2q"]})
+        self.assertEqual(got["5b geometry (a)"]["status"], "pass")
+        self.assert_part(parts, "q5d", "pass", {"5d joint positions (b)": "advice"},
+                         {"5d joint positions (b)": ["arm_link_5", "0.055 m"]})
+        got = self.assert_part(parts, "q4_zyx", "fail", words={"random": ["loses its quadrant", "atan2(r32, r33)"]})
+        self.assertEqual(got["random"]["status"], "fail")
+        self.assertFalse([c for c in got.values() if "w-first" in c["cause"]], self.out)
+        self.assert_part(parts, "q4_rodrigues", "pass", {})
 
-    def test_acos_theta_over_pi(self):
-        self.check("acos")
+    def test_timer_node_and_other_names(self):
+        rc, parts, _ = self.check((Q4 % "cw1q4_node_xyz", B % "cw1q5b_node_timer", D % "cw1q5d_node_names"))
+        got = self.assert_part(parts, "q5b", "pass", {"stamps": "advice", "half-turn frames": "advice",
+                                                      "unusable joint states": "advice"})
+        self.assertIn("re-sends its frames about 20 times a second", got["tf messages per reading"]["detail"])
+        self.assert_part(parts, "q5d", "pass", {"frame names": "advice"}, {"frame names": ["arm5c_link_1..5"]})
+        self.assertEqual(parts["q5d"]["names"], ["arm5c_link_%d" % i for i in range(1, 6)])
+        got = self.assert_part(parts, "q4_zyx", "fail", words={"random": ["X-Y-Z decomposition"]})
+        self.assertEqual(got["random"]["status"], "fail")
 
-    def test_quaternion_read_w_first(self):
-        self.check("wfirst")
+    # --- kinematics mistakes ---------------------------------------------------------------
+    def test_each_5b_joint_negated_alone_fails(self):
+        for j in range(1, 6):
+            rc, parts, _ = self.check(("q5b=rosrun cw1q5 cw1q5b_node_negated.py _joint:=%d" % j,))
+            self.assertEqual(rc, 1, self.out)
+            got = self.assert_part(parts, "q5b", "fail", words={KINEMATICS["q5b"]: ["joint %d" % j]})
+            self.assertEqual(got[KINEMATICS["q5b"]]["status"], "fail", "joint %d\n%s" % (j, self.out))
+            self.assertIn("arm_joint_%d turned the other way" % j, got[KINEMATICS["q5b"]]["cause"], self.out)
 
-    def test_degrees(self):
-        self.check("degrees")
+    def test_identity_rotations_theta1_offset_and_the_seed_5d_table(self):
+        rc, parts, _ = self.check((Q4 % "cw1q4_node_rodrigues_tan", B % "cw1q5b_node_norot", D % "cw1q5d_node_seed"))
+        got = self.assert_part(parts, "q5b", "fail", words={KINEMATICS["q5b"]: ["without rotation"]})
+        self.assertEqual(got[KINEMATICS["q5b"]]["status"], "fail")
+        got = self.assert_part(parts, "q5d", "fail", words={KINEMATICS["q5d"]: [
+            "arm_joint_1 and arm_joint_5 turned the other way", "d1: frame 1 is 0.1470 m", "d5: frame 5 is 0.2180 m"]})
+        self.assertEqual(got[KINEMATICS["q5d"]]["status"], "fail")
+        got = self.assert_part(parts, "q4_rodrigues", "fail",
+                               words={"random": ["classical Rodrigues parameters tan(theta/2)", "not the rotation vector"]})
+        self.assertEqual(got["random"]["status"], "fail")
+        rc, parts, _ = self.check((B % "cw1q5b_node_theta1",))
+        self.assertEqual(rc, 0, self.out)
+        self.assert_part(parts, "q5b", "pass", {"5b model (b)": "advice"}, {"5b model (b)": ["azimuth 90 deg"]})
 
-    def test_joints_by_index(self):
-        self.check("index")
+    # --- nodes that die, raise, or start badly -------------------------------------------------
+    def test_nodes_that_die_at_import_are_missing_with_their_error(self):
+        rc, parts, data = self.check((Q4 % "cw1q4_node_halfvec", B % "cw1q5b_node_import_error",
+                                      D % "cw1q5d_node_syntax"))
+        self.assertEqual(rc, 1, self.out)
+        self.assert_part(parts, "q5b", "missing", {"frames found": "fail", "process": "fail"},
+                         {"process": ["NameError", "youbot_dh_parameter", "cw1q5b_node_import_error.py line 21"]})
+        self.assert_part(parts, "q5d", "missing", {"frames found": "fail", "process": "fail"},
+                         {"process": ["SyntaxError", "cw1q5d_node_syntax.py line 114"]})
+        errors = {p["command"]: p for p in data["processes"]}
+        self.assertEqual(errors["rosrun cw1q5 cw1q5d_node_syntax.py"]["exit"], 1)
+        self.assertIn("SyntaxError", errors["rosrun cw1q5 cw1q5d_node_syntax.py"]["first_error"])
+        self.assertTrue(os.path.exists(errors["rosrun cw1q5 cw1q5d_node_syntax.py"]["log"]))
+        got = self.assert_part(parts, "q4_rodrigues", "fail", words={"random": ["quaternion's (x, y, z)"]})
+        self.assertEqual(got["tiny angles"]["status"], "fail")
 
-    def test_time_now_stamps(self):
-        statuses, out = self.check("now")
-        self.assertEqual(statuses[(B, "5b geometry (a)")], "PASS", out)   # graded in order of arrival
+    def test_windows_line_endings_and_a_callback_that_always_raises(self):
+        rc, parts, _ = self.check((Q4 % "cw1q4_node_raises", B % "cw1q5b_node_crlf", D % "cw1q5d_node"))
+        self.assert_part(parts, "q5b", "missing", {"frames found": "fail", "process": "fail"},
+                         {"process": ["Windows line endings (CRLF)", "dos2unix"]})
+        got = self.assert_part(parts, "q4_zyx", "fail", words={"random": ["NameError", "math", "cw1q4_node_raises.py"]})
+        self.assertEqual(got["random"]["status"], "fail")
+        self.assert_part(parts, "q5d", "pass", {})
+        rc, parts, _ = self.check((B % "cw1q5b_node_raises",), options=("--wait", "8"))
+        self.assert_part(parts, "q5b", "missing", {"frames found": "fail"},
+                         {"frames found": ["AssertionError", "msg.position[:5] is a tuple", "list(msg.position[:5])"]})
 
-    def test_seed_report_5d_table(self):
-        self.check("seed_5d")
+    def test_env_python_first_line(self):
+        path = path_without_python()
+        env = dict(self.env["msgs_layout"], PATH=path or self.env["msgs_layout"]["PATH"])
+        rc, parts, _ = self.check((D % "cw1q5d_node_envpython",), env=env)
+        if path is None:        # python-is-python3: the first line works
+            self.assert_part(parts, "q5d", "pass", {})
+        else:
+            self.assert_part(parts, "q5d", "missing", {"frames found": "fail", "process": "fail"},
+                             {"process": ["asks for 'python'", "#!/usr/bin/env python3"]})
 
-    def test_second_layout_found_without_options(self):
-        statuses, out = self.check("flat_correct")
-        self.assertEqual({s for s in statuses.values()}, {"PASS"}, out)
-        self.assertNotIn((B, "frames found"), statuses)                 # nothing of Q5 running
+    # --- safe to run many times ------------------------------------------------------------
+    def test_setsid_child_and_tf_flood_end_with_the_check(self):
+        rc, parts, _ = self.check((Q4 % "cw1q4_node_setsid", B % "cw1q5b_node_flood", D % "cw1q5d_node"))
+        self.assertEqual(rc, 0, self.out)
+        self.assert_part(parts, "q4_zyx", "pass", {})
+        self.assert_part(parts, "q5b", "pass", {"stamps": "advice", "tf messages per reading": "advice",
+                                                "half-turn frames": "advice"},
+                         {"tf messages per reading": ["times a second without new joint states", "rospy.Rate"]})
+        self.assert_no_process("cw1q4_node_setsid")
+        self.assert_no_process("cw1q5b_node_flood")
+        with self.assertRaises(rosgraph.MasterError):
+            self.master.lookupNode("/rotation_converter_copy")
+        with self.assertRaises(rosgraph.MasterError):
+            self.master.lookupService("/quat2zyx")
 
-    def test_placeholder_layout_is_one_failed_check(self):
-        statuses, out = self.check("flat_placeholder")
-        self.assertEqual(statuses[(ZYX, "random")], "PASS", out)
-        self.assertEqual([k for k in statuses if k[0] == ROD], [(ROD, "field layout")], out)
+    # --- Q4 layouts, names and the older mistakes ------------------------------------------
+    def test_tiny_rotation_lost_is_advice(self):
+        rc, parts, _ = self.check((Q4 % "cw1q4_node_zero_tiny", B % "cw1q5b_node_names"))
+        self.assertEqual(rc, 0, self.out)
+        self.assert_part(parts, "q4_rodrigues", "pass", {"tiny angles": "advice"},
+                         {"tiny angles": ["returned as zero", "atan2(|v|, w)"]})
+        self.assert_part(parts, "q5b", "pass", {"frame names": "advice"}, {"frame names": ["fkine_link_1..5"]})
+
+    def test_older_mistakes(self):
+        rc, parts, _ = self.check((Q4 % "cw1q4_node_asin", B % "cw1q5b_node_index"))
+        self.assert_part(parts, "q4_zyx", "fail", {"pitch +-90 deg": "fail", "pitch within 1e-7 of +-90 deg": "fail"},
+                         {"pitch +-90 deg": ["asin of an argument past +-1"]})
+        self.assert_part(parts, "q5b", "pass", {"joints by name": "advice", "unusable joint states": "advice"},
+                         {"joints by name": ["msg.position[:5]"]})
+        rc, parts, _ = self.check((Q4 % "cw1q4_node_acos", B % "cw1q5b_node_now"))
+        got = self.assert_part(parts, "q4_rodrigues", "fail", words={"w < 0": ["2 acos(w) with w < 0"]})
+        self.assertEqual(got["w < 0"]["status"], "fail")
+        self.assertEqual(got["tiny angles"]["status"], "advice")
+        self.assert_part(parts, "q5b", "pass", {"stamps": "advice"}, {"stamps": ["rospy.Time.now()"]})
+        rc, parts, _ = self.check((Q4 % "cw1q4_node_wfirst",))
+        got = self.assert_part(parts, "q4_zyx", "fail", words={"random": ["w-first"], "identity": ["w-first"]})
+        rc, parts, _ = self.check((Q4 % "cw1q4_node_degrees",))
+        self.assert_part(parts, "q4_zyx", "fail", words={"random": ["degrees returned where radians"]})
+
+    def test_other_layouts(self):
+        rc, parts, _ = self.check((), stack="flat_layout", options=("--q4", "--run", "rosrun cw1q4 cw1q4_node.py"))
+        self.assertEqual(rc, 0, self.out)
+        for key in ("q4_zyx", "q4_rodrigues"):
+            self.assert_part(parts, key, "pass", {})
+        self.assertIn("request float64 x, y, z, w; response float64[3] zyx", self.out)
+        rc, parts, _ = self.check((Q4 % "cw1q4_node_placeholder",), stack="flat_layout")
+        self.assert_part(parts, "q4_rodrigues", "fail", {"field layout": "fail"},
+                         {"field layout": ["cannot map the request of cw1q4_srv/placeholder",
+                                           "fields seen: geometry_msgs/Point p"]})
+        self.assert_part(parts, "q4_zyx", "pass", {})
+        rc, parts, _ = self.check((Q4 % "cw1q4_node",), stack="float32_layout")
+        self.assertEqual(rc, 0, self.out)
+        for key in ("q4_zyx", "q4_rodrigues"):
+            self.assert_part(parts, key, "pass", {})
+        self.assertIn("float32", self.out)
+        rc, parts, _ = self.check((Q4 % "cw1q4_node",), stack="rows_layout", options=("--rotmat",))
+        self.assertEqual(rc, 0, self.out)
+        for key, name in (("q4_zyx", "/quatozyx"), ("q4_rodrigues", "/quattorodrigues"),
+                          ("q4_rotmat", "/rotmattoquat")):
+            self.assert_part(parts, key, "pass", {"service": "advice"}, {"service": [name, "by its srv type"]})
+            self.assertEqual(parts[key]["names"], [name])
+        self.assertIn("rows std_msgs/Float64MultiArray r1, std_msgs/Float64MultiArray r2", self.out)
 
 
 if __name__ == "__main__":

@@ -219,6 +219,18 @@ def test_half_turn_reading_5b():
     assert "frames 4 and 5" in label
 
 
+def test_half_turn_readings_5b_also_away_from_home(arm):
+    """Home's half turns have exact matrix entries; the second reading reaches one through
+    other joint angles, within the URDF limits."""
+    readings = ck.half_turn_readings("5b", arm)
+    assert len(readings) == 2 and not np.any(readings[0][1])
+    label, q = readings[1]
+    assert np.any(q) and np.all(q >= arm.chain.lower) and np.all(q <= arm.chain.upper)
+    frames = half_turn_frames(dh_chain(q=q, **TABLE_5B))
+    assert frames and ("frame %d" % frames[0]) in label
+    assert [lb for lb, _ in ck.half_turn_readings("5d", arm)] == [ck.half_turn_reading("5d", arm)[0]]
+
+
 def test_half_turn_reading_5d(arm):
     label, q = ck.half_turn_reading("5d", arm)
     assert np.all(q >= arm.chain.lower) and np.all(q <= arm.chain.upper)

@@ -286,10 +286,11 @@ class Processes:
                 time.sleep(0.02)
 
     def _kill_leftovers(self):
-        """SIGTERM, then SIGKILL, to every descendant still alive (setsid children, orphans), and
-        reap those re-parented to this process."""
+        """SIGINT (a ROS node left behind then unregisters), SIGTERM, then SIGKILL, to every
+        descendant still alive (setsid children, orphans), and reap those re-parented to this
+        process."""
         ours = {p.popen.pid for p in self.items if p.popen is not None}
-        for sig in (signal.SIGTERM, signal.SIGKILL):
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
             pids = self.descendants()
             if not pids:
                 break

@@ -100,16 +100,31 @@ def stamps(fs: FrameSet) -> ck.Check:
                 "time the frames then belong to the wrong moment")
 
 
+#: A node re-sending its frames more often than this on its own [1/s] is named (a loop
+#: without a rate burns a CPU core).
+FLOOD_RATE = 200.0
+
+
 def messages_per_reading(fs: FrameSet) -> ck.Check:
+    """One /tf message per reading; a node that re-sends its frames on its own is said to, and
+    named when it does so faster than :data:`FLOOD_RATE`."""
     if not fs.msgs:
         return _row(fs, "tf messages per reading", ck.ADVICE, "could not be judged: no frames")
     worst = max(fs.msgs)
-    if worst <= 1:
-        return _row(fs, "tf messages per reading", ck.PASS, "one /tf message per reading (one sendTransform([...]))")
-    return _row(fs, "tf messages per reading", ck.ADVICE,
-                "the frames of one reading come in up to %d /tf messages" % worst,
-                "one sendTransform call per frame: one sendTransform([t1, ..., t5]) per joint state sends a "
-                "reading's frames together, so a listener never sees frames of two readings mixed")
+    rate = 1.0 / fs.period if fs.period else 0.0
+    resent = ("; it re-sends its frames about %s times a second without new joint states" % ck.format_numbers(
+        [rate], 2)[1:-1]) if rate else ""
+    if worst > 1:
+        return _row(fs, "tf messages per reading", ck.ADVICE,
+                    "the frames of one reading come in up to %d /tf messages%s" % (worst, resent),
+                    "one sendTransform call per frame: one sendTransform([t1, ..., t5]) per joint state sends a "
+                    "reading's frames together, so a listener never sees frames of two readings mixed")
+    if rate > FLOOD_RATE:
+        return _row(fs, "tf messages per reading", ck.ADVICE, "one /tf message per reading" + resent,
+                    "a loop that sends without rospy.Rate (or a sleep) burns a CPU core and floods /tf: send "
+                    "the frames from the joint-state callback, or at a fixed rate")
+    return _row(fs, "tf messages per reading", ck.PASS, "one /tf message per reading (one sendTransform([...]))"
+                + resent)
 
 
 def unusable_joint_states(run: Q5Run, sets: List[FrameSet], good_q, live: Liveness,
@@ -165,29 +180,33 @@ def unusable_joint_states(run: Q5Run, sets: List[FrameSet], good_q, live: Livene
 
 
 def half_turn_frames(run: Q5Run, sets: List[FrameSet], arm, live: Liveness) -> Dict[FrameSet, ck.Check]:
-    """Frames at a reading where a frame's rotation is exactly 180 deg (5b: home, from the
-    probes; 5d: :func:`cw1.checking.half_turn_reading`)."""
+    """Frames at readings where a frame's rotation is exactly 180 deg
+    (:func:`cw1.checking.half_turn_readings`; 5b's home from the probes), against the node's
+    own table."""
     out = {}
     for fs in sets:
         fit = ck.fit_chain(fs.obs, polarity_free=(fs.question == "5d"))
-        label, q = ck.half_turn_reading(fs.question, arm)
-        if fs.question == "5b" and not np.any(q) and fs.home is not None:
-            F = fs.home
-        else:
-            before = live.alive(fs)
-            _, frames = run.send([fs], q)
-            F = frames[fs]
-            crash = live.crashed(fs, before)
-            if crash:
-                out[fs] = _crash_row(fs, "half-turn frames", "at %s" % label, crash)
-                continue
-        # the node's own frames at q, when its frames are those of one DH chain
-        pred = fit.predict(q) if fit is not None and fit.constant(ck.POS_TOL, ck.ANG_TOL) else None
-        words = half_turn_words(pred, F)
-        if not words:
-            out[fs] = _row(fs, "half-turn frames", ck.PASS, "right at %s" % label)
+        constant = fit is not None and fit.constant(ck.POS_TOL, ck.ANG_TOL)
+        before = live.alive(fs)
+        found = []
+        for label, q in ck.half_turn_readings(fs.question, arm):
+            if not np.any(q) and fs.home is not None:
+                F = fs.home
+            else:
+                _, frames = run.send([fs], q)
+                F = frames[fs]
+            # the node's own frames at q, when its frames are those of one DH chain
+            words = half_turn_words(fit.predict(q) if constant else None, F)
+            found.append((label, F, words))
+        crash = live.crashed(fs, before)
+        if crash:
+            out[fs] = _crash_row(fs, "half-turn frames", "at a reading with a frame at 180 deg", crash)
             continue
-        nan = F is not None and nan_rotations(F)
+        bad = [(label, F, words) for label, F, words in found if words]
+        if not bad:
+            out[fs] = _row(fs, "half-turn frames", ck.PASS, "right at %s" % "; at ".join(lb for lb, _, _ in found))
+            continue
+        label, F, words = bad[0]
         out[fs] = _row(fs, "half-turn frames", ck.ADVICE, "at %s: %s" % (label, words),
-                       ROTMAT2Q_CAUSE if (nan or F is None or pred is not None) else "")
+                       ROTMAT2Q_CAUSE if (constant or F is None or nan_rotations(F)) else "")
     return out

@@ -369,10 +369,8 @@ class Session:
 
 
 def _callback_text(errors) -> str:
-    if not errors:
-        return ""
-    describe = getattr(errors, "describe", None)
-    return describe() if callable(describe) else str(errors)
+    """The report's words for the exceptions rospy caught in a node (:func:`logs.callback_errors`)."""
+    return errors.summary() if errors else ""
 
 
 def _install_signals():
