@@ -243,7 +243,7 @@ class CheckSubmissionsTest(unittest.TestCase):
         self.assertEqual(rc, 0, self.out)
         self.assert_part(parts, "q4_zyx", "pass", {})
         self.assert_part(parts, "q5b", "pass", {"stamps": "advice", "tf messages per reading": "advice",
-                                                "half-turn frames": "advice"},
+                                                "half-turn frames": "advice", "unusable joint states": "advice"},
                          {"tf messages per reading": ["times a second without new joint states", "rospy.Rate"]})
         self.assert_no_process("cw1q4_node_setsid")
         self.assert_no_process("cw1q5b_node_flood")

@@ -181,3 +181,16 @@ def test_bench_node_quick(tmp_path):
     for kind in ("fkine", "rsp", "seed"):
         assert payload["main"][kind]["handled"] > 0, kind
     assert payload["main"]["fkine"]["max_position_error_m"] < 1e-9
+
+
+def test_bench_checker_quick(tmp_path):
+    tables, payload = run_bench("bench_checker", tmp_path, timeout=300)
+    header, rows = table(tables, "Part C1 - one submission's whole check")
+    assert first_cells(rows) == ["correct (template layout)", "5b node flooding /tf"]
+    for r in rows:
+        assert NUMBER.match(r[1]) and float(r[1]) > 0, r
+    # the checker's own verdicts: the correct submission passes, the flood's kinematics too
+    correct, flood = payload["figures"]["correct (template layout)"], payload["figures"]["5b node flooding /tf"]
+    assert correct["exit"] == 0 and "Q5b PASS" in correct["verdicts"] and "Q5d PASS" in correct["verdicts"]
+    assert "Q5b PASS" in flood["verdicts"]
+    assert correct["peak_rss_mib"] > 10

@@ -20,7 +20,6 @@ frame in a message of its own are all graded on their DH table.  The robustness 
 (joints by name, stamps, messages per reading, unusable joint states, half-turn frames): advice
 with the named cause, FAIL only when the node crashed.
 """
-import math
 import time
 from typing import Dict, List, Optional
 
@@ -28,6 +27,7 @@ import numpy as np
 
 from cw1 import checking as ck
 
+from .common import ignored_node
 from .tf import JointStateSender, TfRecorder
 
 __all__ = ["FrameSet", "find_sets", "assign_questions", "wait_frames", "Q5Run"]
@@ -138,7 +138,7 @@ def find_sets(rec: TfRecorder, base: str, known: Dict, programs) -> List[FrameSe
     known: {(publisher, pattern): FrameSet}, updated; programs(node) -> the node's program file.
     """
     for pub, children in rec.frames_of().items():
-        if pub in ("?",) or any(pub.lstrip("/").startswith(n) for n in ("rosout", "check_submission")):
+        if pub == "?" or ignored_node(pub):
             continue
         for pattern, frames in ck.frame_sets(children).items():
             key = (pub, pattern)
@@ -294,29 +294,10 @@ class Q5Run:
                     fs.msgs.append(fs.message_count(self.rec, sent))
         return sent
 
-    def quiet_since(self, fs: FrameSet, sent, window) -> bool:
-        """Has nothing of ``fs`` arrived (carried: with ``sent``'s stamp) within ``window`` s?"""
-        time.sleep(window)
-        with self.rec.cond:
-            if fs.carried:
-                return not any((fs.publisher, f, sent.stamp) in self.rec.by_stamp for f in fs.frames)
-            return not any(a.seq > sent.seq0 and (a.xyz, a.quat) != (prev.xyz, prev.quat)
-                           for f in fs.frames
-                           for prev, a in _pairs(self.rec.history.get((fs.publisher, f), ())))
-
-
-def _pairs(items):
-    items = list(items)
-    return zip(items, items[1:])
-
 
 def nan_rotations(F) -> List[int]:
     """Frame numbers (1..5) whose rotation is not finite."""
     return [i + 1 for i in range(len(F)) if not np.all(np.isfinite(F[i][:3, :3]))]
-
-
-def finite(F) -> bool:
-    return F is not None and bool(np.all(np.isfinite(F)))
 
 
 def half_turn_words(F_pred, F) -> str:
@@ -331,7 +312,3 @@ def half_turn_words(F_pred, F) -> str:
         if ang > ck.ANG_TOL or pos > ck.POS_TOL:
             return "the frames are off by %s rad from what the node's own table gives" % ck.format_numbers([ang], 3)[1:-1]
     return ""
-
-
-def angle_text(v):
-    return "%.3g" % v if math.isfinite(v) else str(v)

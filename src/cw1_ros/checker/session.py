@@ -207,7 +207,8 @@ class Session:
             if now >= deadline:
                 break
             time.sleep(0.05)
-        self.sets = self._choose_sets([fs for fs in self._known_sets.values() if fs is not None and fs.key])
+        self.sets = self._choose_sets([fs for fs in self._known_sets.values()
+                                       if fs is not None and fs.key and self.graded(fs.key)])
         if self.sets:
             self.q5.learn(self.sets)
 
@@ -221,10 +222,15 @@ class Session:
         return [chosen[k] for k in ("q5b", "q5d") if k in chosen]
 
     # --- grading -----------------------------------------------------------------------------
+    def graded(self, key) -> bool:
+        """Is a found part graded?  Every part when nothing is expected; else the expected ones,
+        and rotmat2quat beside an expected Q4 (the older courseworks' third service)."""
+        return not self.expected or key in self.expected or (key == "q4_rotmat" and "q4_zyx" in self.expected)
+
     def grade_q4(self):
         for key in Q4_KEYS:
             found = self.services.get(key)
-            if found is None:
+            if found is None or not self.graded(key):
                 continue
             node = found.node
             checks = grade_service(found, self.opts.seed, self.opts.timeout,

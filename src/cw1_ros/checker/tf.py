@@ -145,10 +145,6 @@ class TfRecorder:
             frame, hops = a.parent, hops + 1
         return T
 
-    def parents(self, pub: str, frames) -> Dict[str, str]:
-        with self.cond:
-            return {f: self.latest[(pub, f)].parent for f in frames if (pub, f) in self.latest}
-
 
 class Sent:
     """A joint state as sent: stamp (secs, nsecs), monotonic send time, the recorder's
