@@ -157,9 +157,12 @@ def _call(proxy, request, timeout):
 
 
 def ask(found: FoundService, cases, timeout):
-    """The answers of the service to ``cases``: numbers, or a str saying why there is none."""
+    """The answers of the service to ``cases``: numbers, or a str saying why there is none.
+
+    One persistent connection, made again after a call that failed or timed out (a call left
+    hanging keeps its own, so the next one never waits behind it)."""
     import rospy
-    proxy = rospy.ServiceProxy(found.name, found.cls)
+    proxy = None
     answers, timeouts, category = [], 0, None
     for case in cases:
         if case.category != category:
@@ -169,7 +172,11 @@ def ask(found: FoundService, cases, timeout):
             continue
         request = found.cls._request_class()
         found.request.fill(request, case.value)
+        if proxy is None:
+            proxy = rospy.ServiceProxy(found.name, found.cls, persistent=True)
         response, why = _call(proxy, request, timeout)
+        if why is not None and not why.startswith("service error"):
+            proxy = None            # a broken or hanging connection: the next call makes a new one
         timeouts = timeouts + 1 if why is not None and why.startswith("no answer") else 0
         if why is None:
             try:

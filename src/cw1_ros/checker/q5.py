@@ -37,7 +37,7 @@ MAX_SILENT = 3
 #: Quiet window of a set that publishes once per joint state [s].
 CALLBACK_QUIET = 0.03
 #: Least quiet window of a set that publishes on its own (a timer, a loop) [s].
-SPONTANEOUS_QUIET = 0.1
+SPONTANEOUS_QUIET = 0.05
 #: A set that publishes on its own and whose frames did not move after a reading: how long
 #: before they count as its frames for that reading [s] (at least 3 quiet windows).
 SAME_FRAMES_WAIT = 0.5
