@@ -203,8 +203,10 @@ def part_single(model, min_time):
 
 def peak_memory(fn, *args):
     """tracemalloc peak (bytes) of one call of fn(*args), the result kept alive."""
+    # a fresh start also starts the peak afresh (tracemalloc.reset_peak is Python 3.9+)
+    if tracemalloc.is_tracing():
+        tracemalloc.stop()
     tracemalloc.start()
-    tracemalloc.reset_peak()
     base, _ = tracemalloc.get_traced_memory()
     out = fn(*args)
     _, peak = tracemalloc.get_traced_memory()

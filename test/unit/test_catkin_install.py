@@ -194,7 +194,8 @@ def test_launch_and_rosrun_from_the_install_space(ws):
         text = log.read_text()
         assert result.returncode == 0, result.stderr[-3000:] + text[-3000:]
         got = json.loads(result.stdout.strip().splitlines()[-1])
-        assert Path(got["cw1"]).is_relative_to(ws / "install"), got["cw1"]
+        install = ws / "install"
+        assert install == Path(got["cw1"]) or install in Path(got["cw1"]).parents, got["cw1"]
         assert sorted(got["frames"]) == sorted(FRAMES), text[-3000:]
         assert all(np.isfinite(v).all() for v in got["frames"].values())
         assert got["A6"] is False
