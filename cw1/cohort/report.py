@@ -1,0 +1,121 @@
+"""The feedback of one student, ``OUT/<student>/report.md`` (Markdown, no ROS).
+
+In order: the marks and the status; one row per graded part (verdict, marks, why it was not
+checked); what the grader did with the submission (what it changed, as advice; which program
+answered each part; the build and its first error); the marks of each check; the checker's own
+report, its headings one level down.
+"""
+from __future__ import annotations
+
+import re
+from typing import Dict, Optional
+
+from cw1.checking.results import PART_LABELS
+
+from .results import CheckerResult, StudentRecord
+from .rubric import Rubric, format_marks
+
+__all__ = ["student_report", "part_marks", "STATUS_WORDS"]
+
+STATUS_WORDS = {
+    "graded": "graded: every part was checked",
+    "partial": "partly graded: some part was not found, not built or not checked",
+    "build_failed": "not graded: the submission did not build",
+    "timeout": "not graded to the end: the wall-time limit ended it",
+    "error": "not graded: the grader could not check it",
+}
+_HOW = {"template": "the template's file", "cpp": "a C++ program of the template's name",
+        "tag": "the one program with the part's name in it", "only": "the package's one program"}
+
+
+def part_marks(record: StudentRecord, result: Optional[CheckerResult], rubric: Rubric) -> Dict[str, float]:
+    """{part: marks} of every part the rubric grades (0 for a part that was not checked)."""
+    out = {}
+    for part in rubric.part_keys:
+        checked = record.part_states.get(part) == "checked" and result is not None
+        out[part] = rubric.part_marks(part, result.parts.get(part)) if checked else 0.0
+    return out
+
+
+def _cell(text) -> str:
+    return " ".join(str(text).split()).replace("|", "\\|")
+
+
+def _demote(markdown: str) -> str:
+    return re.sub(r"(?m)^(#{1,5}) ", r"#\1 ", markdown)
+
+
+def _build_lines(record: StudentRecord):
+    stack = record.build.get("stack") or {}
+    lines = []
+    if not stack:
+        return lines
+    if stack.get("ok"):
+        lines.append("- Build: the stack built (%s s)." % format_marks(stack.get("seconds", 0)))
+        return lines
+    lines.append("- Build: the stack did not build: `%s`" % _cell(stack.get("first_error") or "see the build log"))
+    for label, item in sorted((record.build.get("alone") or {}).items()):
+        what = "built" if item.get("ok") else "did not build: `%s`" % _cell(item.get("first_error") or "see the log")
+        lines.append("  - alone, %s %s" % (label, what))
+    return lines
+
+
+def student_report(record: StudentRecord, result: Optional[CheckerResult], rubric: Rubric,
+                   checker_report: str = "") -> str:
+    """The Markdown feedback of one student."""
+    marks = part_marks(record, result, rubric)
+    total = sum(marks.values())
+    who = ("%s (%s)" % (record.name, record.student)) if record.name else record.student
+    out = ["# Coursework 1: feedback for %s" % who, "",
+           "**Marks: %s of %s** (status: %s)" % (format_marks(total), format_marks(rubric.total),
+                                                 STATUS_WORDS.get(record.status, record.status)), ""]
+    if record.why and record.status != "graded":
+        out += ["%s" % record.why, ""]
+    out += ["| part | verdict | marks |", "|---|---|---|"]
+    for part in rubric.part_keys:
+        state = record.part_states.get(part, "not checked")
+        if state == "checked" and result is not None and part in result.parts:
+            verdict = result.parts[part].get("verdict", "")
+        else:
+            verdict = state
+            why = record.why_parts.get(part)
+            if why:
+                verdict += ": " + why
+        out.append("| %s | %s | %s of %s |" % (PART_LABELS.get(part, part), _cell(verdict),
+                                               format_marks(marks[part]), format_marks(rubric.part_total(part))))
+    out += ["", "## What the grader did with your submission", ""]
+    if record.advice:
+        out += ["Advice (the grader changed or left out these in its copy; fix them in your submission):", ""]
+        out += ["- %s" % a for a in record.advice] + [""]
+    for part, node in sorted(record.nodes.items()):
+        out.append("- %s: `%s` (%s)" % (part, node.get("command", ""), _HOW.get(node.get("how"), node.get("how", ""))))
+    out += _build_lines(record)
+    check = record.check or {}
+    if check.get("ran"):
+        line = "- Check: the checker exited with status %s after %s s." % (
+            check.get("exit_status"), format_marks(check.get("seconds", 0)))
+        if check.get("first_error"):
+            line += " `%s`" % _cell(check["first_error"])
+        out.append(line)
+    if not record.sandbox:
+        out.append("- The code ran without the sandbox (--no-sandbox).")
+    if result is not None:
+        out += ["", "## Marks of each check", ""]
+        for part in rubric.part_keys:
+            entry = result.parts.get(part)
+            if not entry or record.part_states.get(part) != "checked":
+                continue
+            out += ["### %s" % PART_LABELS.get(part, part), "", "| check | status | marks | detail |", "|---|---|---|---|"]
+            scheme = rubric.parts.get(part, {})
+            for c in entry.get("checks") or ():
+                cm = scheme.get(c.get("name"))
+                status = str(c.get("status", "")).lower()
+                got = "%s of %s" % (format_marks(cm.earned(status)), format_marks(cm.marks)) if cm else "-"
+                detail = c.get("detail", "")
+                if c.get("cause"):
+                    detail = "%s (likely cause: %s)" % (detail, c["cause"])
+                out.append("| %s | %s | %s | %s |" % (_cell(c.get("name")), status, got, _cell(detail)))
+            out.append("")
+    if checker_report.strip():
+        out += ["", "## The checker's report", "", _demote(checker_report.strip()), ""]
+    return "\n".join(out).rstrip() + "\n"

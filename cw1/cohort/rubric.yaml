@@ -1,0 +1,49 @@
+# The default rubric of grade_cohort.py (coursework 1 as the 2023-25 template lays it out).
+# Copy it, change it and pass it with --rubric FILE; docs/checking.md ("The rubric") describes it.
+schema: 1
+name: coursework 1 (template of 2023-25), 100 marks
+
+# Where each part's node is. Keys are the checker's parts of a --run command: q4 (the rotation
+# services), q5b, q5d (the tf frames). package: the ROS package; file: the template's program
+# without .py (found in src/ or scripts/, or a C++ executable of that name); build: the packages
+# that part needs, built alone when the whole stack does not build; rotmat: also grade
+# rotmat2quat (the 2019-21 coursework; gives the part q4_rotmat).
+nodes:
+  q4:  {package: cw1q4, file: cw1q4_node, build: [cw1q4_srv, cw1q4], rotmat: false}
+  q5b: {package: cw1q5, file: cw1q5b_node, build: [cw1q5]}
+  q5d: {package: cw1q5, file: cw1q5d_node, build: [cw1q5]}
+
+# Marks of each check, by the check names of the checker's --json result. A number is the
+# marks of a check that passes; advice earns them too. {marks: N, advice: F} earns F * N for
+# advice (0 <= F <= 1). Failed, errored or absent checks earn nothing; a missing part earns 0.
+parts:
+  q4_zyx:
+    field layout: 2
+    identity: 2
+    random: 8
+    q and -q: 2
+    pitch +-90 deg: 3
+    pitch within 1e-7 of +-90 deg: 2
+    tiny angles: 2
+    half turns: 2
+    w < 0: 2
+  q4_rodrigues:
+    field layout: 2
+    identity: 2
+    random: 8
+    q and -q: 2
+    pitch +-90 deg: 3
+    pitch within 1e-7 of +-90 deg: 2
+    tiny angles: 2
+    half turns: 2
+    w < 0: 2
+  q5b:
+    frames found: 3
+    5b geometry (a): 17
+    frames for every reading: 2
+    5b model (b): {marks: 3, advice: 0}
+  q5d:
+    frames found: 3
+    5d DH frames (a): 17
+    frames for every reading: 2
+    5d joint positions (b): {marks: 3, advice: 0}

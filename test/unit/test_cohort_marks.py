@@ -1,0 +1,170 @@
+"""cw1.cohort: the rubric, marks, the checker's result, statuses (no ROS, no master)."""
+import json
+
+import pytest
+
+from cw1.cohort import results, rubric as rb
+from cw1.cohort.rubric import format_marks, load_rubric, parse_text
+
+GOOD = """
+schema: 1
+name: a test rubric
+nodes:
+  q4: {package: cw1q4, file: cw1q4_node, build: [cw1q4_srv, cw1q4], rotmat: true}
+  q5b: {package: cw1q5, file: cw1q5b_node}
+parts:
+  q4_zyx: {identity: 2, random: 8}
+  q4_rotmat: {identity: 1}
+  q5b: {5b geometry (a): 10, 5b model (b): {marks: 4, advice: 0.5}}
+"""
+
+
+def test_default_rubric():
+    r = load_rubric()
+    assert r.total == 100 and r.warnings == []
+    assert r.packages == ("cw1q4", "cw1q4_srv", "cw1q5")
+    assert r.part_keys == ("q4_zyx", "q4_rodrigues", "q5b", "q5d")
+    assert [(n.part, n.package, n.file, n.build) for n in r.nodes] == [
+        ("q4", "cw1q4", "cw1q4_node", ("cw1q4_srv", "cw1q4")), ("q5b", "cw1q5", "cw1q5b_node", ("cw1q5",)),
+        ("q5d", "cw1q5", "cw1q5d_node", ("cw1q5",))]
+    assert {p: r.part_total(p) for p in r.part_keys} == {"q4_zyx": 25, "q4_rodrigues": 25, "q5b": 25, "q5d": 25}
+    for part, checks in r.parts.items():
+        assert set(checks) <= set(rb.KNOWN_CHECKS[part])
+
+
+def test_another_years_layout():
+    text = """schema: 1
+nodes:
+  q4: {package: cw1q4, file: cw1q4_node, build: [cw1q4_srv, cw1q4], rotmat: true}
+  q5b: {package: cw1q5c, file: cw1q5c_node}
+  q5d: {package: cw1q5d, file: cw1q5d_node}
+parts:
+  q4_zyx: {random: 5}
+  q4_rotmat: {random: 5}
+  q5b: {frames found: 5}
+  q5d: {frames found: 5}
+"""
+    r = parse_text(text, "old.yaml")
+    assert r.packages == ("cw1q4", "cw1q4_srv", "cw1q5c", "cw1q5d")
+    assert r.part_keys == ("q4_zyx", "q4_rodrigues", "q4_rotmat", "q5b", "q5d")
+    assert r.warnings == ["old.yaml: parts.q4_rodrigues: the part has no marks"]
+
+
+@pytest.mark.parametrize("change,message", [
+    (("schema: 1", "schema: 2"), "schema must be 1, got 2"),
+    (("rotmat: true}", "rotmat: yes please}"), "nodes.q4.rotmat: expected true or false"),
+    (("file: cw1q4_node,", "file: cw1q4_node.py,"), "nodes.q4.file: expected a program name without .py"),
+    (("package: cw1q5,", "package: cw1 q5,"), "nodes.q5b.package: expected a ROS package name"),
+    (("identity: 2,", "identity: -2,"), "parts.q4_zyx.identity: expected a number of marks >= 0, got -2"),
+    (("advice: 0.5", "advice: 2"), "parts.q5b.5b model (b).advice: expected a fraction from 0 to 1, got 2"),
+    (("q4_rotmat:", "q4_euler:"), "parts.q4_euler: unknown part"),
+    (("  q5b: {package", "  q6: {package"), "nodes.q6: unknown part"),
+    (("name: a test rubric", "name: a\nmarks: 3"), "unknown key marks"),
+    (("build: [cw1q4_srv, cw1q4]", "build: [cw1q4_srv]"), "must name the node's own package cw1q4"),
+    (("q4_zyx: {identity: 2, random: 8}", "q4_zyx: {identity: 2, random: 8\n"), "not valid YAML"),
+])
+def test_bad_rubrics(change, message):
+    text = GOOD.replace(*change)
+    assert text != GOOD
+    with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)").replace(".", r"\.")):
+        parse_text(text, "r.yaml")
+
+
+def test_rubric_part_without_node():
+    with pytest.raises(ValueError, match="parts.q5d: no node answers this part"):
+        parse_text(GOOD + "  q5d: {frames found: 1}\n", "r.yaml")
+    with pytest.raises(ValueError, match="q4 with rotmat: true"):
+        parse_text(GOOD.replace("rotmat: true", "rotmat: false"), "r.yaml")
+
+
+def test_unknown_check_names_warn():
+    r = parse_text(GOOD.replace("random: 8", "randum: 8"), "r.yaml")
+    assert r.warnings[0] == ("r.yaml: parts.q4_zyx.randum: not a check name of the checker's q4_zyx part "
+                             "(it earns nothing unless the checker reports it)")
+    assert r.warnings[1:] == ["r.yaml: parts.q4_rodrigues: the part has no marks"]
+    with pytest.raises(ValueError, match="cannot read the rubric"):
+        load_rubric("/nonexistent/rubric.yaml")
+
+
+def test_marks_of_a_part():
+    r = parse_text(GOOD)
+    part = {"part": "q5b", "verdict": "fail", "checks": [
+        {"name": "5b geometry (a)", "status": "fail"}, {"name": "5b model (b)", "status": "advice"},
+        {"name": "5b model (b)", "status": "pass"}]}                    # a repeated row counts once
+    assert r.part_marks("q5b", part) == 2.0
+    part["checks"][0]["status"] = "PASS"
+    assert r.part_marks("q5b", part) == 12.0
+    assert r.part_marks("q5b", dict(part, verdict="missing")) == 0.0
+    assert r.part_marks("q5b", None) == 0.0
+    assert r.part_marks("q4_zyx", {"verdict": "pass", "checks": [{"name": "identity", "status": "error"}]}) == 0
+
+
+@pytest.mark.parametrize("value,text", [(25, "25"), (12.5, "12.5"), (1 / 3, "0.33"), (0, "0"), (99.999, "100"),
+                                        (-0.0, "0")])
+def test_format_marks(value, text):
+    assert format_marks(value) == text
+
+
+RESULT = {"schema": 1, "checker_version": "0.1.0+abc", "exit_status": 1, "future_key": [1, 2],
+          "parts": [{"part": "q4_zyx", "verdict": "pass", "names": ["/quat2zyx"], "new": 1,
+                     "checks": [{"name": "identity", "status": "pass", "detail": "", "cause": "", "extra": 2}]},
+                    {"part": "q5d", "verdict": "missing", "names": [], "checks": []}],
+          "processes": [{"command": "rosrun a b", "exit": 1, "first_error": "NameError"}], "errors": []}
+
+
+def test_result_is_read_tolerantly():
+    res = results.parse_result(json.loads(json.dumps(RESULT)))
+    assert res.exit_status == 1 and set(res.parts) == {"q4_zyx", "q5d"} and res.checker_version == "0.1.0+abc"
+    assert res.processes[0]["first_error"] == "NameError"
+
+
+@pytest.mark.parametrize("change,message", [
+    ({"schema": 2}, "has schema 2; this grader reads schema 1"),
+    ({"exit_status": 3}, "exit_status 3"),
+    ({"exit_status": True}, "exit_status True"),
+    ({"parts": {}}, "parts is not a list"),
+    ({"parts": [{"verdict": "pass"}]}, r"parts\[0\] has no part key"),
+    ({"parts": [{"part": "q5b", "verdict": "ok"}]}, "part q5b has the verdict 'ok'"),
+    ({"parts": [{"part": "q5b", "verdict": "pass", "checks": [{"status": "pass"}]}]}, "checks without names"),
+])
+def test_bad_results(change, message):
+    bad = dict(RESULT, **change)
+    with pytest.raises(ValueError, match=message):
+        results.parse_result(bad)
+    with pytest.raises(ValueError, match="not a JSON object"):
+        results.parse_result([1])
+
+
+def test_read_json_limits(tmp_path):
+    p = tmp_path / "r.json"
+    p.write_text(json.dumps(RESULT))
+    assert results.read_result(str(p)).exit_status == 1
+    with pytest.raises(ValueError, match="larger than 10 bytes"):
+        results.read_json(str(p), limit=10)
+    p.write_text("{not json")
+    with pytest.raises(ValueError, match="not valid JSON"):
+        results.read_json(str(p))
+
+
+@pytest.mark.parametrize("args,status", [
+    ((True, False, None, False, {}), "error"),
+    ((False, True, True, False, {"q5b": "checked"}), "timeout"),
+    ((False, False, False, False, {"q5b": "not built"}), "build_failed"),
+    ((False, False, True, True, {"q5b": "not checked"}), "error"),
+    ((False, False, True, False, {"q5b": "checked", "q5d": "missing"}), "partial"),
+    ((False, False, True, False, {"q5b": "checked", "q4_zyx": "not built"}), "partial"),
+    ((False, False, None, False, {"q5b": "no package"}), "partial"),
+    ((False, False, True, False, {"q5b": "checked", "q5d": "checked"}), "graded"),
+])
+def test_status_rule(args, status):
+    assert results.decide_status(*args) == status
+
+
+def test_student_record_round_trip():
+    rec = results.StudentRecord("123", "A B", ["x.zip"], status="partial", part_states={"q5b": "missing"})
+    back = results.StudentRecord.from_json(json.loads(json.dumps(dict(rec.to_json(), later_key=1))))
+    assert back == rec
+    with pytest.raises(ValueError, match="unknown status"):
+        results.StudentRecord.from_json(dict(rec.to_json(), status="great"))
+    with pytest.raises(ValueError, match="not a student record"):
+        results.StudentRecord.from_json({"schema": 9})
