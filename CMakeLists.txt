@@ -43,6 +43,7 @@ catkin_install_python(PROGRAMS
 # the fresh-Debian check (fresh_debian.sh).
 catkin_install_python(PROGRAMS
   scripts/check_submission.py
+  scripts/grade_cohort.py
   scripts/urdf_to_dh.py
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )

@@ -37,6 +37,13 @@
   <exec_depend>tf2_ros</exec_depend>
   <exec_depend>urdfdom_py</exec_depend>
   <exec_depend>xacro</exec_depend>
+  <!-- scripts/grade_cohort.py: its sandbox, its progress bar, and what the C++ nodes of older
+       templates need to build (roscpp, tf2_eigen, Eigen) -->
+  <exec_depend>bubblewrap</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>eigen</exec_depend>
+  <exec_depend>roscpp</exec_depend>
+  <exec_depend>tf2_eigen</exec_depend>
   <!-- scripts/demo.py (make demo) and scripts/make_bag.py -->
   <exec_depend>genpy</exec_depend>
   <exec_depend>graphviz</exec_depend>

@@ -1,0 +1,238 @@
+"""grade_cohort.py: grade a whole cohort (or one student's own work), or merge shard outputs.
+
+The manual is docs/checking.md, "Grading a cohort: grade_cohort.py".  Exit status: 0 the run
+finished (every selected student has a row; with --student: every part passed), 1 with
+--student: some part did not pass, 2 it could not grade (bad options or input, no sandbox),
+130 interrupted (what was done is kept).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import sys
+import tempfile
+import time
+from typing import List, Optional
+
+from cw1.cohort import outputs, shard, students as studentlib
+from cw1.cohort.cache import file_digest
+from cw1.cohort.report import part_marks
+from cw1.cohort.results import read_result
+from cw1.cohort.rubric import format_marks, load_rubric
+from cw1.cohort.unpack import Limits as IntakeLimits
+
+from .grade import Settings
+from .pool import Progress, grade_all
+from .sandbox import Runner, SandboxUnavailable
+
+__all__ = ["main", "parse_args"]
+
+EXIT_DONE, EXIT_NOT_PASSED, EXIT_CANNOT, EXIT_INTERRUPTED = 0, 1, 2, 130
+_HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+def _package_root() -> Optional[str]:
+    root = os.path.dirname(os.path.dirname(os.path.dirname(_HERE)))
+    return root if os.path.isfile(os.path.join(root, "package.xml")) else None
+
+
+def default_checker() -> str:
+    """The package's own check_submission.py (beside grade_cohort.py, in the checkout or installed)."""
+    script = os.path.abspath(sys.argv[0]) if sys.argv and sys.argv[0] else ""
+    candidates = [os.path.join(os.path.dirname(script), "check_submission.py")] if script else []
+    root = _package_root()
+    if root:
+        candidates.append(os.path.join(root, "scripts", "check_submission.py"))
+    for c in candidates:
+        if os.path.isfile(c):
+            return c
+    return candidates[-1] if candidates else "check_submission.py"
+
+
+def parse_args(argv=None):
+    p = argparse.ArgumentParser(
+        prog="grade_cohort.py",
+        description="Grade every submission of a cohort folder (as Moodle exports it), each built and checked "
+                    "in a sandbox of its own, in parallel: OUT/gradebook.csv, OUT/<student>/report.md, "
+                    "OUT/summary.md and summary.png. --student PATH grades one folder or archive the same way "
+                    "(what a student runs before submitting); --merge combines the OUT folders of shards.",
+        epilog="Exit status: 0 done (--student: every part passed), 1 --student: some part did not pass, "
+               "2 could not grade, 130 interrupted. See docs/checking.md.")
+    p.add_argument("cohort", nargs="?", metavar="DIR", help="the cohort folder: one entry per student")
+    p.add_argument("--student", metavar="PATH", help="grade one submission (a folder or an archive)")
+    p.add_argument("--merge", nargs="+", metavar="OUT_K", help="merge these output folders of shards into --out")
+    p.add_argument("--out", required=True, metavar="OUT", help="the output folder (made if needed)")
+    p.add_argument("-j", "--jobs", type=int, default=os.cpu_count() or 1, metavar="N",
+                   help="students graded at once (default: the number of cores, %(default)s)")
+    p.add_argument("--rubric", metavar="FILE", help="the rubric YAML (default: the package's own, cw1/cohort/rubric.yaml)")
+    p.add_argument("--timeout", type=float, default=300.0, metavar="S",
+                   help="wall-time limit of one student's build and check, seconds (default %(default)g)")
+    p.add_argument("--shard", metavar="K/N", help="grade only the K-th of N shards of the cohort (by student key)")
+    p.add_argument("--regrade", action="store_true", help="grade every student again, changed or not")
+    p.add_argument("--no-sandbox", action="store_true",
+                   help="run student code without the sandbox, with your own privileges, network and files")
+    p.add_argument("--checker", metavar="PROGRAM",
+                   help="for tests and benchmarks: the checker program (a Python file with check_submission.py's "
+                        "options; default the package's own check_submission.py)")
+    p.add_argument("--keep-work", action="store_true", help="keep each student's work folder (for debugging)")
+    args = p.parse_args(argv)
+    modes = [m for m in (args.cohort, args.student, args.merge) if m]
+    if len(modes) != 1:
+        p.error("give exactly one of DIR, --student PATH and --merge OUT1 OUT2 ...")
+    if args.jobs < 1:
+        p.error("-j must be at least 1")
+    if not args.timeout > 0:
+        p.error("--timeout must be positive")
+    args.shard_kn = None
+    if args.shard:
+        if not args.cohort:
+            p.error("--shard goes with a cohort folder DIR")
+        try:
+            args.shard_kn = shard.parse_shard(args.shard)
+        except ValueError as exc:
+            p.error(str(exc))
+    return args
+
+
+def _describe(rubric, out):
+    def describe(outcome, record):
+        try:
+            result = read_result(os.path.join(out, record.student, "result.json"))
+        except ValueError:
+            result = None
+        total = sum(part_marks(record, result, rubric).values())
+        who = record.student + (" (%s)" % record.name if record.name else "")
+        secs = record.seconds.get("total", 0.0)
+        text = "%s: %s, %s of %s" % (who, record.status, format_marks(total), format_marks(rubric.total))
+        return text + (" (unchanged, not graded again)" if outcome == "skipped" else " (%s s)" % format_marks(secs))
+    return describe
+
+
+def _needed_paths(checker: str) -> List[str]:
+    """What the grading inside the sandbox reads: this package, its workspaces, the venv, the checker."""
+    need = [os.path.dirname(os.path.abspath(checker))]
+    root = _package_root()
+    if root:
+        need.append(root)
+    for var in ("CMAKE_PREFIX_PATH", "ROS_PACKAGE_PATH", "PYTHONPATH", "LD_LIBRARY_PATH"):
+        need += [p for p in os.environ.get(var, "").split(os.pathsep) if p]
+    if os.environ.get("VIRTUAL_ENV"):
+        need.append(os.environ["VIRTUAL_ENV"])
+    out = []
+    for p in need:
+        if os.path.isdir(p):
+            out.append(p)
+            # a workspace's src/ may hold links to the package's own files (this checkout's build/)
+            for entry in os.listdir(p) if p.endswith("/src") or os.path.basename(p) == "src" else ():
+                link = os.path.join(p, entry)
+                if os.path.islink(link):
+                    out.append(os.path.realpath(link))
+    return sorted(set(out))
+
+
+def _merge(args) -> int:
+    try:
+        rubric = load_rubric(args.rubric) if args.rubric else None
+        rows = outputs.merge(args.merge, args.out, rubric)
+    except ValueError as exc:
+        print("grade_cohort: cannot merge: %s" % exc, file=sys.stderr)
+        return EXIT_CANNOT
+    print("grade_cohort: merged %d students from %d outputs into %s (gradebook.csv, summary.md, summary.png)"
+          % (len(rows), len(args.merge), args.out))
+    return EXIT_DONE
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    if args.merge:
+        return _merge(args)
+    started = time.monotonic()
+    try:
+        rubric = load_rubric(args.rubric)
+        if args.student:
+            selected = [studentlib.student_from_path(args.student)]
+            skipped_entries = []
+            hide = [args.student]
+        else:
+            selected, skipped_entries = studentlib.list_students(args.cohort)
+            hide = [args.cohort]
+            if args.shard_kn:
+                selected = shard.select(selected, *args.shard_kn)
+    except ValueError as exc:
+        print("grade_cohort: %s" % exc, file=sys.stderr)
+        return EXIT_CANNOT
+    for w in rubric.warnings:
+        print("grade_cohort: rubric: %s" % w, file=sys.stderr)
+    checker = os.path.abspath(args.checker) if args.checker else default_checker()
+    if not os.path.isfile(checker):
+        print("grade_cohort: the checker %s does not exist" % checker, file=sys.stderr)
+        return EXIT_CANNOT
+    if args.checker:
+        version = "custom-checker+" + file_digest(checker)[:12]
+    else:
+        from cw1_ros.checker.version import checker_version
+        version = checker_version()
+    out = os.path.abspath(args.out)
+    try:
+        os.makedirs(out, exist_ok=True)
+    except OSError as exc:
+        print("grade_cohort: cannot make %s: %s" % (out, exc.strerror), file=sys.stderr)
+        return EXIT_CANNOT
+    work = tempfile.mkdtemp(prefix="cw1_cohort_")
+    os.chmod(work, 0o711)
+    runner = Runner(sandbox=not args.no_sandbox, hide=hide + [out, work], need=_needed_paths(checker))
+    try:
+        try:
+            runner.probe()
+        except SandboxUnavailable as exc:
+            print("grade_cohort: cannot make the sandbox: %s" % exc, file=sys.stderr)
+            return EXIT_CANNOT
+        if args.no_sandbox:
+            print("grade_cohort: --no-sandbox: student code runs with your own privileges, network and files",
+                  file=sys.stderr)
+        jobs = min(args.jobs, max(1, len(selected)))
+        settings = Settings(out=out, rubric=rubric, timeout=args.timeout, checker=checker, checker_version=version,
+                            work=work, env=dict(os.environ), regrade=args.regrade,
+                            jobs=max(1, (os.cpu_count() or 1) // jobs), intake_limits=IntakeLimits(),
+                            keep_work=args.keep_work)
+        progress = Progress(len(selected))
+        done, interrupted = grade_all(selected, settings, runner, jobs, _describe(rubric, out), progress)
+        keys = sorted(done)
+        if args.student and not interrupted or not args.student:
+            run = {"sandbox": runner.sandbox, "no_sandbox_runs": [] if runner.sandbox else [out],
+                   "shard": args.shard or "", "interrupted": interrupted,
+                   "not_graded": sorted(s.key for s in selected if s.key not in done),
+                   "skipped_entries": skipped_entries, "checker_version": version, "jobs": jobs}
+            rows = outputs.write_outputs(out, keys, rubric, run)
+        else:
+            rows = []
+    finally:
+        if not args.keep_work:
+            shutil.rmtree(work, ignore_errors=True)
+    graded = sum(1 for o, _ in done.values() if o == "graded")
+    print("grade_cohort: %d students (%d graded, %d unchanged) in %s s%s: %s, %s" % (
+        len(done), graded, len(done) - graded, format_marks(time.monotonic() - started),
+        "; interrupted, %d not graded" % (len(selected) - len(done)) if interrupted else "",
+        os.path.join(out, "gradebook.csv"), os.path.join(out, "summary.md")))
+    if not runner.sandbox:
+        print("grade_cohort: ran with --no-sandbox", file=sys.stderr)
+    if interrupted:
+        return EXIT_INTERRUPTED
+    if args.student:
+        row = rows[0] if rows else None
+        if row is not None:
+            print("grade_cohort: %s: %s, %s of %s; the report: %s" % (
+                row["student"], row["status"], format_marks(row["total"]), format_marks(rubric.total),
+                os.path.join(out, row["report"])))
+        record = done[selected[0].key][1] if selected[0].key in done else None
+        if record is None:
+            return EXIT_CANNOT
+        try:
+            result = read_result(os.path.join(out, record.student, "result.json"))
+        except ValueError:
+            return EXIT_NOT_PASSED
+        ok = record.status == "graded" and all(
+            result.parts.get(p, {}).get("verdict") == "pass" for p in rubric.part_keys)
+        return EXIT_DONE if ok else EXIT_NOT_PASSED
+    return EXIT_DONE

@@ -1,0 +1,426 @@
+"""Grading one student: intake, normalisation, build, check, and what is kept of it in OUT.
+
+:func:`grade_student` runs the steps of docs/checking.md ("Grading a cohort") for one student
+and writes ``OUT/<student>/`` (``result.json``, ``logs/``, then ``student.json``); the reports,
+the gradebook and the summary are made afterwards from those (:mod:`cw1.cohort.outputs`).  The
+student's code runs only inside :class:`~cw1_ros.cohort.sandbox.Runner` runs (the build and the
+check); the intake reads the cohort folder and writes only the student's work folder.
+"""
+from __future__ import annotations
+
+import datetime
+import os
+import shutil
+import socket
+import stat
+import tempfile
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Dict, List, Optional, Tuple
+
+from cw1.cohort import cache, normalise, stack, unpack
+from cw1.cohort.outputs import write_json
+from cw1.cohort.results import StudentRecord, decide_status, read_json, parse_result
+from cw1.cohort.rubric import Rubric
+from cw1.cohort.students import Student
+
+from .build import build_submission, lang_disable
+from .sandbox import Runner, clean_env
+
+__all__ = ["Settings", "grade_student", "error_record", "checker_command", "tail_copy", "LOG_TAIL"]
+
+#: How much of each log is kept in OUT/<student>/logs (its end), and how many checker logs.
+LOG_TAIL = 64 * 1024
+MAX_LOGS = 20
+_CHECK_SCRIPT = ('source "$1/devel/setup.bash" || exit 2; export ROS_MASTER_URI="$2" ROS_IP=127.0.0.1; '
+                 'unset ROS_HOSTNAME ROS_IPV6 ROS_NAMESPACE; shift 2; exec /usr/bin/python3 "$@"')
+
+
+@dataclass
+class Settings:
+    """What every grading of a run shares.
+
+    out: the OUT folder; rubric; timeout: wall-time seconds of one student (build and check);
+    checker: the checker program (a Python file); checker_version: its version (the cache key);
+    work: the folder where each student's work folder is made; env: this package's environment
+    (the ROS setup a sandbox keeps); regrade: ignore the cache; jobs: catkin_make's -j;
+    intake_limits: what one submission may unpack to.
+    """
+
+    out: str
+    rubric: Rubric
+    timeout: float
+    checker: str
+    checker_version: str
+    work: str
+    env: Dict[str, str]
+    regrade: bool = False
+    jobs: int = 1
+    intake_limits: unpack.Limits = field(default_factory=unpack.Limits)
+    keep_work: bool = False
+
+    def cache_settings(self, sandbox: bool) -> Dict[str, object]:
+        return {"timeout": self.timeout, "sandbox": sandbox, "limits": [self.intake_limits.max_files,
+                                                                        self.intake_limits.max_bytes]}
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def tail_copy(src: str, dst: str, limit: int = LOG_TAIL):
+    """Copy the last ``limit`` bytes of a file (a note says when the start was cut)."""
+    try:
+        size = os.path.getsize(src)
+        with open(src, "rb") as fh:
+            if size > limit:
+                fh.seek(size - limit)
+            data = fh.read(limit)
+    except OSError:
+        return
+    with open(dst, "wb") as out:
+        if size > limit:
+            out.write(b"[... the first %d bytes of this log were cut; its end follows]\n" % (size - limit))
+        out.write(data)
+
+
+def checker_command(checker: str, parts: List[Tuple[str, str]], rotmat: bool, out_dir: str) -> List[str]:
+    """The checker's arguments: the parts' flags, a --run "PART=CMD" per part, the outputs."""
+    args = [checker]
+    for part, _ in parts:
+        args.append("--" + part)
+    if rotmat:
+        args.append("--rotmat")
+    for part, command in parts:
+        args += ["--run", "%s=%s" % (part, command)]
+    args += ["--json", os.path.join(out_dir, "result.json"), "--report", os.path.join(out_dir, "report.md"),
+             "--logs", os.path.join(out_dir, "logs")]
+    return args
+
+
+def _rmtree(path: str):
+    def fix(func, p, _exc):
+        try:
+            os.chmod(os.path.dirname(p), 0o700)
+            os.chmod(p, 0o700)
+            func(p)
+        except OSError:
+            pass
+    shutil.rmtree(path, onerror=fix)
+
+
+def _groups(rubric: Rubric) -> List[Tuple[str, Tuple[str, ...], List[str]]]:
+    """[(label, packages, --run parts)] of the rubric: one group per distinct build list."""
+    out: List[Tuple[str, Tuple[str, ...], List[str]]] = []
+    for n in rubric.nodes:
+        for label, pkgs, parts in out:
+            if pkgs == n.build:
+                parts.append(n.part)
+                break
+        else:
+            out.append(("_".join(n.build), n.build, [n.part]))
+    return out
+
+
+def _process_cause(entry: Optional[dict]) -> str:
+    for c in (entry or {}).get("checks") or ():
+        if c.get("name") == "process" and (c.get("cause") or c.get("detail")):
+            return str(c.get("cause") or c.get("detail"))
+    return ""
+
+
+def _inside(path: str, root: str) -> bool:
+    """True when path, links resolved, is inside root (what the sandbox wrote may be a link)."""
+    real, top = os.path.realpath(path), os.path.realpath(root)
+    return real == top or real.startswith(top + os.sep)
+
+
+def _last_line(path: str) -> str:
+    try:
+        size = os.path.getsize(path)
+        with open(path, "rb") as fh:
+            fh.seek(max(0, size - 4000))
+            lines = [ln.strip() for ln in fh.read().decode("utf-8", "replace").splitlines() if ln.strip()]
+    except OSError:
+        return ""
+    return lines[-1][:300] if lines else ""
+
+
+class _Grading:
+    """The state of one student's grading (what grade_student fills in, step by step)."""
+
+    def __init__(self, student: Student, settings: Settings, runner: Runner, stop, record: StudentRecord):
+        self.student, self.settings, self.runner, self.stop = student, settings, runner, stop
+        self.rubric = settings.rubric
+        self.record = record
+        self.t0 = time.monotonic()
+        self.deadline = self.t0 + settings.timeout
+        self.work = tempfile.mkdtemp(prefix="%s_" % student.key[:40], dir=settings.work)
+        os.chmod(self.work, 0o711)
+        self.root = os.path.join(self.work, "sandbox")
+        self.logs = os.path.join(self.work, "logs")
+        self.intake = os.path.join(self.work, "intake")
+        self.src = os.path.join(self.root, "ws", "src")
+        self.checker_out = os.path.join(self.root, "out")
+        self.check_log = os.path.join(self.logs, "check.log")
+        os.makedirs(self.src)
+        os.makedirs(self.logs)
+        self.states = {p: "not checked" for p in self.rubric.part_keys}
+        self.why_parts: Dict[str, str] = {}
+        self.intake_error = self.timed_out = self.check_failed = False
+        self.built_any: Optional[bool] = None
+        self.kept: Dict[str, stack.Package] = {}
+        self.runs: List[Tuple[str, str]] = []
+        self.devel_ws = ""
+        self.build_logs: List[str] = []
+        self.times = {}
+
+    def take_in(self):
+        record = self.record
+        found = []
+        try:
+            record.advice += unpack.stage(self.student.sources, self.intake, self.settings.intake_limits,
+                                          self.student.file_names())
+            dropped = normalise.drop_generated(self.intake)
+            if dropped:
+                record.advice.append("left out (built or generated, made afresh): %s" % ", ".join(dropped[:5])
+                                     + (" and %d more" % (len(dropped) - 5) if len(dropped) > 5 else ""))
+            found = stack.find_packages(self.intake)
+        except (unpack.IntakeError, OSError) as exc:
+            self.intake_error = True
+            record.why = "the submission could not be taken in: %s" % exc
+            return
+        self.kept, advice = stack.select_packages(found, self.rubric.packages)
+        record.advice += advice
+        record.packages = {name: pkg.path for name, pkg in self.kept.items()}
+        for name, pkg in self.kept.items():
+            shutil.copytree(os.path.join(self.intake, pkg.path), os.path.join(self.src, name), symlinks=True)
+        record.advice += normalise.normalise(self.src)
+        if not self.kept:
+            record.advice.append("no package of the coursework (%s) was found%s" % (
+                ", ".join(self.rubric.packages),
+                "; packages seen: " + ", ".join(sorted({p.name for p in found})) if found else
+                " (a package is a folder with a package.xml)"))
+
+    def find_nodes(self):
+        for spec in self.rubric.nodes:
+            if spec.package not in self.kept:
+                for p in spec.parts:
+                    self.states[p] = "no package"
+                    self.why_parts[p] = "no package %s" % spec.package
+                continue
+            node, why = stack.find_node(os.path.join(self.src, spec.package), spec.package, spec.file, spec.part)
+            if node is None:
+                for p in spec.parts:
+                    self.states[p] = "no node"
+                    self.why_parts[p] = why
+                continue
+            self.record.nodes[spec.part] = {"command": node.command, "how": node.how, "path": node.path}
+            self.runs.append((spec.part, node.command))
+
+    def build(self) -> bool:
+        """Build; False when interrupted."""
+        if not self.kept:
+            return True
+        env = clean_env(self.settings.env, self.root)
+        env["ROS_LANG_DISABLE"] = lang_disable(any(stack.uses_cpp(os.path.join(self.src, n)) for n in self.kept))
+        self.runner.prepare(self.root)
+        groups = _groups(self.rubric)
+        outcome = build_submission(self.runner, self.root, list(self.kept), [(g[0], g[1]) for g in groups], env,
+                                   self.logs, self.deadline, self.stop, self.settings.jobs)
+        if outcome.interrupted:
+            return False
+        self.record.build = {"stack": outcome.stack.to_json() if outcome.stack else {},
+                             "alone": {", ".join(s.packages): s.to_json() for s in outcome.alone}}
+        self.build_logs = [s.log for s in ([outcome.stack] if outcome.stack else []) + outcome.alone]
+        self.timed_out = outcome.timed_out
+        self.built_any = bool(outcome.built_labels)
+        self.devel_ws = outcome.devel_ws
+        built_parts = [p for label, _, parts in groups if label in outcome.built_labels for p in parts]
+        for part, _ in self.runs:
+            if part in built_parts:
+                continue
+            spec = self.rubric.node(part)
+            item = next((s for s in outcome.alone if spec.package in s.packages), None)
+            for p in spec.parts:
+                self.states[p] = "not built" if not self.timed_out else "not checked"
+                self.why_parts[p] = ("%s did not build: %s" % (", ".join(item.packages), item.first_error)
+                                     if item and item.first_error else
+                                     "the build timed out" if self.timed_out else "its packages did not build")
+        self.runs = [(p, c) for p, c in self.runs if p in built_parts]
+        return True
+
+    def check(self) -> bool:
+        """Run the checker on the parts that built; False when interrupted."""
+        if not self.runs or self.timed_out:
+            return True
+        record, rubric = self.record, self.rubric
+        os.makedirs(self.checker_out, exist_ok=True)
+        self.runner.prepare(self.checker_out)
+        port = 11311 if self.runner.sandbox else _free_port()
+        env = clean_env(self.settings.env, self.root, port)
+        spec_q4 = rubric.node("q4")
+        rotmat = bool(spec_q4 and spec_q4.rotmat and "q4" in dict(self.runs))
+        argv = (["/bin/bash", "--noprofile", "--norc", "-c", _CHECK_SCRIPT, "bash", self.devel_ws,
+                 "http://127.0.0.1:%d" % port] + checker_command(self.settings.checker, self.runs, rotmat, self.checker_out))
+        result = self.runner.run(argv, self.root, env, self.check_log, self.deadline - time.monotonic(), self.stop)
+        if result.interrupted:
+            return False
+        record.check = {"ran": True, "exit_status": result.returncode, "seconds": round(result.seconds, 3),
+                        "first_error": ""}
+        self.timed_out = result.timed_out
+        if not self.timed_out:
+            path = os.path.join(self.checker_out, "result.json")
+            parsed = None
+            try:
+                if not _inside(path, self.root):
+                    raise ValueError("result.json is a link out of the sandbox's folder")
+                raw = read_json(path)
+                parsed = parse_result(raw)
+            except ValueError as exc:
+                self.check_failed = True
+                record.check["first_error"] = ("no readable result (%s); the checker's last line: %s"
+                                               % (exc, _last_line(self.check_log)))
+            if parsed is not None:
+                write_json(os.path.join(self.work, "result.json"), raw)
+                if parsed.exit_status == 2 or result.returncode not in (0, 1):
+                    self.check_failed = True
+                    record.check["first_error"] = ("; ".join(parsed.errors[:2]) or _last_line(self.check_log)
+                                                   or "the checker exited with status %s" % result.returncode)
+                for part, _ in (self.runs if not self.check_failed else ()):
+                    for p in rubric.node(part).parts:
+                        entry = parsed.parts.get(p)
+                        if entry is not None and entry.get("verdict") in ("pass", "fail"):
+                            self.states[p] = "checked"
+                        else:
+                            self.states[p] = "missing"
+                            self.why_parts[p] = _process_cause(entry) or "not found by the checker"
+        for part, _ in self.runs:
+            for p in rubric.node(part).parts:
+                if self.states[p] == "not checked":
+                    self.why_parts[p] = ("the check timed out" if self.timed_out else
+                                         "the checker could not check" if self.check_failed else
+                                         "the check gave no result")
+        return True
+
+    def finish(self):
+        record, states = self.record, self.states
+        record.part_states = states
+        record.why_parts = self.why_parts
+        record.status = decide_status(self.intake_error, self.timed_out, self.built_any, self.check_failed, states)
+        if not record.why:
+            if record.status == "timeout":
+                record.why = "stopped at the wall-time limit of %g s (%s)" % (
+                    self.settings.timeout, "during the check" if record.check.get("ran") else "during the build")
+            elif record.status == "build_failed":
+                record.why = "no part's packages built: %s" % ((record.build.get("stack") or {}).get("first_error") or "")
+            elif record.status == "error":
+                record.why = "the checker could not check: %s" % (record.check.get("first_error") or "")
+            elif record.status == "partial":
+                record.why = "; ".join("%s: %s" % (p, self.why_parts.get(p, s)) for p, s in states.items()
+                                       if s != "checked")
+        now = time.monotonic()
+        t = self.times
+        record.seconds = {"intake": round(t.get("intake", now) - self.t0, 3),
+                          "build": round(t.get("build", now) - t.get("intake", now), 3),
+                          "check": round(t.get("check", now) - t.get("build", now), 3),
+                          "total": round(now - self.t0, 3)}
+        record.finished = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M:%S UTC")
+
+
+def grade_student(student: Student, settings: Settings, runner: Runner,
+                  stop: Optional[threading.Event] = None) -> Tuple[str, StudentRecord]:
+    """Grade one student; returns ("graded" | "skipped" | "interrupted", record).
+
+    "skipped": OUT/<student>/student.json has this grading's cache key (nothing is run);
+    "interrupted": ``stop`` was set during it (nothing is written)."""
+    folder = os.path.join(settings.out, student.key)
+    content = cache.content_digest(student.sources)
+    key = cache.cache_key(content, settings.checker_version, settings.rubric.layout_digest,
+                          settings.cache_settings(runner.sandbox))
+    old = os.path.join(folder, "student.json")
+    if not settings.regrade and os.path.isfile(old):
+        try:
+            previous = StudentRecord.from_json(read_json(old))
+        except ValueError:
+            previous = None
+        if previous is not None and previous.cache_key == key:
+            return "skipped", previous
+    record = StudentRecord(student.key, student.name, [os.path.basename(s.rstrip("/")) for s in student.sources],
+                           content=content, cache_key=key, checker_version=settings.checker_version,
+                           sandbox=runner.sandbox)
+    g = _Grading(student, settings, runner, stop, record)
+    try:
+        g.take_in()
+        g.times["intake"] = time.monotonic()
+        shutil.rmtree(g.intake, ignore_errors=True)
+        if not g.intake_error:
+            g.find_nodes()
+            if not g.build():
+                return "interrupted", record
+        g.times["build"] = time.monotonic()
+        if not g.check():
+            return "interrupted", record
+        g.times["check"] = time.monotonic()
+        if stop is not None and stop.is_set():
+            return "interrupted", record
+        g.finish()
+        _write(folder, g.work, g.root, record, g.build_logs, g.check_log, g.checker_out)
+        return "graded", record
+    finally:
+        if not settings.keep_work:
+            _rmtree(g.work)
+
+
+def error_record(student: Student, settings: Settings, runner: Runner, why: str) -> StudentRecord:
+    """Write and return the record of a student whose grading failed in the grader itself
+    (status error, no cache key: the next run grades them again)."""
+    record = StudentRecord(student.key, student.name, [os.path.basename(s.rstrip("/")) for s in student.sources],
+                           status="error", why=why, checker_version=settings.checker_version,
+                           sandbox=runner.sandbox,
+                           part_states={p: "not checked" for p in settings.rubric.part_keys})
+    record.finished = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M:%S UTC")
+    folder = os.path.join(settings.out, student.key)
+    os.makedirs(folder, exist_ok=True)
+    for name in ("student.json", "result.json"):
+        if os.path.lexists(os.path.join(folder, name)):
+            os.remove(os.path.join(folder, name))
+    write_json(os.path.join(folder, "student.json"), record.to_json())
+    return record
+
+
+def _write(folder: str, work: str, root: str, record: StudentRecord, build_logs: List[str], check_log: str,
+           checker_out: str):
+    """OUT/<student>/: the checker's result, the logs' ends, then student.json (last).  What the
+    sandbox wrote (root) is read only through paths that stay inside it."""
+    os.makedirs(folder, exist_ok=True)
+    for name in ("student.json", "result.json", "report.md"):
+        if os.path.lexists(os.path.join(folder, name)):
+            os.remove(os.path.join(folder, name))
+    logs = os.path.join(folder, "logs")
+    if os.path.lexists(logs):
+        _rmtree(logs)
+    os.makedirs(logs)
+    if os.path.isfile(os.path.join(work, "result.json")):
+        shutil.copyfile(os.path.join(work, "result.json"), os.path.join(folder, "result.json"))
+    for path in build_logs + [check_log]:
+        if path and os.path.isfile(path):
+            tail_copy(path, os.path.join(logs, os.path.basename(path)))
+    report = os.path.join(checker_out, "report.md")
+    if os.path.isfile(report) and _inside(report, root):
+        tail_copy(report, os.path.join(logs, "checker_report.md"), 4 * LOG_TAIL)
+    kept = 0
+    checker_logs = os.path.join(checker_out, "logs")
+    for here, dirs, files in (os.walk(checker_logs) if _inside(checker_logs, root) else ()):
+        dirs.sort()
+        for name in sorted(files):
+            path = os.path.join(here, name)
+            if kept >= MAX_LOGS or not stat.S_ISREG(os.lstat(path).st_mode) or not _inside(path, root):
+                continue
+            rel = os.path.relpath(path, checker_logs).replace(os.sep, "_")
+            tail_copy(path, os.path.join(logs, "checker_" + rel))
+            kept += 1
+    write_json(os.path.join(folder, "student.json"), record.to_json())

@@ -1,0 +1,288 @@
+"""Running a student's build and check: in a bubblewrap sandbox, or (``--no-sandbox``) without.
+
+The sandbox of one run (:meth:`Runner.command`)::
+
+    [setpriv --reuid=65534 ...]        as root: the run drops to the user nobody first
+    prlimit --cpu --as --fsize --nofile --core=0 --
+    bwrap --unshare-user --unshare-pid --unshare-net --unshare-ipc --unshare-uts --unshare-cgroup-try
+          --disable-userns --die-with-parent --new-session --cap-drop ALL
+          --ro-bind / / --dev /dev --proc /proc
+          --tmpfs over HOME, /home, /root, /tmp, /var/tmp, /dev/shm, /run, the cohort folder, OUT and
+            the grader's work folder (every student's), then read-only binds of what the grading
+            needs under them (this package, its workspace, the venv), then
+          --bind WORKSPACE (the student's own, the only writable place)
+          -- bash ...
+
+* its own network namespace: only loopback, up; the check's roscore there on 11311 (no clash
+  between workers, no way to the marker's network or the host's loopback listeners);
+* its own PID namespace with bubblewrap's init as PID 1 and ``--die-with-parent``: when the run
+  ends or is killed, every process in it ends (also ones that called setsid);
+* the file system read-only, with the folders above hidden by empty tmpfs mounts (size-limited),
+  so other students' work, the cohort, OUT and the marker's home cannot be read or written;
+* no capabilities, no setuid (bubblewrap sets no_new_privs), no nested user namespaces; as
+  root, the run first becomes ``nobody`` (root without capabilities could still write what root
+  owns, e.g. the kernel's sysctls);
+* limits per process (prlimit): CPU seconds, address space, file size, open files; the wall time
+  of the whole run (:meth:`Runner.run` kills it: the sandbox and all in it end).
+
+Without the sandbox a run is a process group of its own with the same limits, HOME and TMPDIR in
+its workspace and its own master port; processes that leave the group are looked for by a token
+in their environment and killed (best effort).
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import tempfile
+import threading
+import time
+import uuid
+from dataclasses import dataclass
+from typing import Dict, List, Optional, Sequence
+
+__all__ = ["SandboxUnavailable", "Limits", "RunResult", "Runner", "clean_env", "kill_all", "NOBODY"]
+
+NOBODY = (65534, 65534)
+CLEAN_PATH = "/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin"
+# What the grading inside needs from the grader's environment (a sourced workspace of cw1).
+_KEEP = ("CMAKE_PREFIX_PATH", "PYTHONPATH", "LD_LIBRARY_PATH", "PKG_CONFIG_PATH", "ROSLISP_PACKAGE_DIRECTORIES",
+         "VIRTUAL_ENV")
+_DROP_ROS = ("ROS_MASTER_URI", "ROS_IP", "ROS_HOSTNAME", "ROS_IPV6", "ROS_NAMESPACE", "ROS_HOME", "ROS_LOG_DIR")
+_TOKEN_VAR = "CW1_COHORT_RUN"
+_LIVE = set()
+_LIVE_LOCK = threading.Lock()
+
+
+class SandboxUnavailable(Exception):
+    """The sandbox cannot be made here; the message says why and what to do."""
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Per-process limits of a run: CPU seconds, address space and file size (bytes), open files."""
+
+    cpu_s: int = 600
+    memory_bytes: int = 4 * 1024 ** 3
+    file_bytes: int = 64 * 1024 ** 2
+    open_files: int = 4096
+    tmpfs_bytes: int = 64 * 1024 ** 2
+
+
+@dataclass
+class RunResult:
+    returncode: Optional[int]
+    timed_out: bool
+    interrupted: bool
+    seconds: float
+
+
+def clean_env(base: Dict[str, str], workspace: str, master_port: int = 11311) -> Dict[str, str]:
+    """The environment of a run: the ROS setup of ``base`` (this package's sourced workspace),
+    a clean PATH (Debian's programs, no pyenv), HOME, ROS_HOME, ROS_LOG_DIR and TMPDIR in the
+    workspace, a loopback master on ``master_port``; nothing else of the caller's."""
+    env = {k: v for k, v in base.items() if k in _KEEP or (k.startswith("ROS_") and k not in _DROP_ROS)}
+    home = os.path.join(workspace, "home")
+    env.update(PATH=CLEAN_PATH, HOME=home, ROS_HOME=os.path.join(workspace, "ros_home"),
+               ROS_LOG_DIR=os.path.join(workspace, "ros_home", "log"), TMPDIR=os.path.join(workspace, "tmp"),
+               LANG="C.UTF-8", PYTHONDONTWRITEBYTECODE="1", PYTHONUNBUFFERED="1", TERM="dumb",
+               ROS_MASTER_URI="http://127.0.0.1:%d" % master_port, ROS_IP="127.0.0.1",
+               ROSCONSOLE_FORMAT="[${severity}] [${time}]: ${message}", ROSCONSOLE_STDOUT_LINE_BUFFERED="1")
+    for sub in ("home", "ros_home", "tmp"):
+        os.makedirs(os.path.join(workspace, sub), exist_ok=True)
+    return env
+
+
+def _depth(path: str) -> int:
+    return len([p for p in path.split("/") if p])
+
+
+def _under(path: str, top: str) -> bool:
+    return path == top or path.startswith(top.rstrip("/") + "/")
+
+
+def kill_all():
+    """Kill every run in progress (Ctrl-C): each sandbox, and everything in it, ends."""
+    with _LIVE_LOCK:
+        procs = list(_LIVE)
+    for p in procs:
+        try:
+            os.killpg(p.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+
+
+def _kill_marked(token: str):
+    """Kill the processes whose environment carries the run's token (outside a sandbox)."""
+    needle = ("%s=%s" % (_TOKEN_VAR, token)).encode()
+    me = os.getpid()
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit() or int(entry) == me:
+            continue
+        try:
+            with open("/proc/%s/environ" % entry, "rb") as fh:
+                if needle in fh.read().split(b"\0"):
+                    os.kill(int(entry), signal.SIGKILL)
+        except (OSError, ProcessLookupError):
+            continue
+
+
+class Runner:
+    """Runs the commands of one grading: in the sandbox (default) or without it.
+
+    hide: folders the sandbox hides (the cohort folder, OUT, the grader's work folder); need:
+    folders it must still see read-only (this package, its workspace, the venv, the checker);
+    limits: per-process limits; bwrap: the bubblewrap program (found on PATH when None).
+    """
+
+    def __init__(self, sandbox: bool = True, hide: Sequence[str] = (), need: Sequence[str] = (),
+                 limits: Optional[Limits] = None, bwrap: Optional[str] = None):
+        self.sandbox = sandbox
+        self.limits = limits or Limits()
+        self.as_nobody = sandbox and os.geteuid() == 0
+        self.bwrap = bwrap or shutil.which("bwrap") or ""
+        home = os.path.expanduser("~")
+        hidden = {os.path.realpath(p) for p in (home, "/home", "/root", "/tmp", "/var/tmp", "/dev/shm", "/run")
+                  if os.path.isdir(p)}
+        hidden |= {os.path.realpath(p) for p in hide if p}
+        hidden.discard("/")
+        self.hidden = sorted(hidden)
+        needed = set()
+        for p in need:
+            if p and os.path.exists(p):
+                needed.add(os.path.abspath(p))
+                needed.add(os.path.realpath(p))
+        self.needed = sorted(needed)
+
+    # ---------------------------------------------------------------------------------------
+    def _limits_prefix(self) -> List[str]:
+        lim = self.limits
+        return ["prlimit", "--cpu=%d" % lim.cpu_s, "--as=%d" % lim.memory_bytes, "--fsize=%d" % lim.file_bytes,
+                "--nofile=%d" % lim.open_files, "--core=0", "--"]
+
+    def _mounts(self, workspace: str) -> List[str]:
+        ops = []
+        for p in self.hidden:
+            size = self.limits.tmpfs_bytes if p in ("/tmp", "/var/tmp", "/dev/shm") else 1024 * 1024
+            ops.append((_depth(p), 0, p, ["--size", str(size), "--tmpfs", p]))
+        for p in self.needed:
+            if any(_under(p, h) for h in self.hidden):
+                ops.append((_depth(p), 1, p, ["--ro-bind", p, p]))
+        ops.append((_depth(workspace), 2, workspace, ["--bind", workspace, workspace]))
+        out = []
+        for _, _, _, args in sorted(ops):
+            out += args
+        return out
+
+    def command(self, argv: Sequence[str], workspace: str) -> List[str]:
+        """The full command line that runs argv for a student whose workspace is ``workspace``."""
+        if not self.sandbox:
+            return self._limits_prefix() + list(argv)
+        prefix = []
+        if self.as_nobody:
+            prefix = ["setpriv", "--reuid=%d" % NOBODY[0], "--regid=%d" % NOBODY[1], "--clear-groups",
+                      "--inh-caps=-all", "--"]
+        bw = [self.bwrap, "--unshare-user", "--unshare-pid", "--unshare-net", "--unshare-ipc", "--unshare-uts",
+              "--unshare-cgroup-try", "--disable-userns", "--die-with-parent", "--new-session",
+              "--cap-drop", "ALL", "--hostname", "cw1-sandbox",
+              "--ro-bind", "/", "/", "--dev", "/dev", "--proc", "/proc"]
+        bw += self._mounts(os.path.realpath(workspace))
+        bw += ["--chdir", os.path.realpath(workspace), "--"]
+        return prefix + self._limits_prefix() + bw + list(argv)
+
+    def prepare(self, workspace: str):
+        """Make the workspace the run's own (as root: owned by nobody, who runs in the sandbox)."""
+        if self.as_nobody:
+            for here, dirs, files in os.walk(workspace):
+                for name in [here] + [os.path.join(here, n) for n in dirs + files]:
+                    try:
+                        os.lchown(name, NOBODY[0], NOBODY[1])
+                    except OSError:
+                        pass
+
+    def probe(self):
+        """Raise SandboxUnavailable when a sandbox cannot be made here (no bubblewrap, no user
+        namespaces, ...), with the reason."""
+        if not self.sandbox:
+            return
+        if not self.bwrap:
+            raise SandboxUnavailable("bubblewrap (bwrap) is not installed: apt-get install bubblewrap, "
+                                     "or give --no-sandbox to run student code with your own privileges")
+        for tool in ("prlimit",) + (("setpriv",) if self.as_nobody else ()):
+            if not shutil.which(tool):
+                raise SandboxUnavailable("%s (util-linux) is not installed" % tool)
+        ws = tempfile.mkdtemp(prefix="cw1_sandbox_probe_")
+        try:
+            os.chmod(ws, 0o755)
+            self.prepare(ws)
+            script = 'echo ok > probe && cat /proc/net/dev && for p; do test -r "$p" || echo "cannot read $p"; done'
+            proc = subprocess.run(self.command(["/bin/sh", "-c", script, "sh"] + self.needed, ws),
+                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                  timeout=30, env={"PATH": CLEAN_PATH})
+            text = proc.stdout.decode("utf-8", "replace").strip()
+            if proc.returncode != 0 or not os.path.isfile(os.path.join(ws, "probe")):
+                raise SandboxUnavailable(
+                    "bubblewrap cannot make the sandbox here (%s): it needs user namespaces "
+                    "(sysctl kernel.unprivileged_userns_clone=1, user.max_user_namespaces > 0; in a container, "
+                    "one that allows them), or give --no-sandbox to run student code with your own privileges"
+                    % (" ".join(text.splitlines()[-2:]) or "exit status %s" % proc.returncode))
+            unreadable = [ln[len("cannot read "):] for ln in text.splitlines() if ln.startswith("cannot read ")]
+            if unreadable:
+                raise SandboxUnavailable(
+                    "in the sandbox%s cannot read %s, which the grading needs: make it readable for others%s"
+                    % (" the user nobody" if self.as_nobody else "", ", ".join(unreadable),
+                       ", or run grade_cohort.py as a plain user" if self.as_nobody else ""))
+            interfaces = [ln.split(":")[0].strip() for ln in text.splitlines()
+                          if ":" in ln and not ln.startswith(("cannot read", "Inter-", " face"))]
+            if interfaces != ["lo"]:
+                raise SandboxUnavailable("the sandbox's network namespace has interfaces %s, not only lo"
+                                         % ", ".join(interfaces))
+        except subprocess.TimeoutExpired:
+            raise SandboxUnavailable("bubblewrap did not start within 30 s") from None
+        finally:
+            shutil.rmtree(ws, ignore_errors=True)
+
+    # ---------------------------------------------------------------------------------------
+    def run(self, argv: Sequence[str], workspace: str, env: Dict[str, str], log: str, timeout: float,
+            stop: Optional[threading.Event] = None) -> RunResult:
+        """Run argv (in the sandbox of ``workspace``) with its output to the file ``log``; wait at
+        most ``timeout`` s (then kill it: timed_out), or until ``stop`` is set (interrupted)."""
+        started = time.monotonic()
+        if timeout <= 0:
+            return RunResult(None, True, False, 0.0)
+        token = uuid.uuid4().hex
+        env = dict(env)
+        env[_TOKEN_VAR] = token
+        with open(log, "ab") as out:
+            proc = subprocess.Popen(self.command(argv, workspace), stdout=out, stderr=subprocess.STDOUT,
+                                    stdin=subprocess.DEVNULL, env=env, cwd=workspace, start_new_session=True)
+        with _LIVE_LOCK:
+            _LIVE.add(proc)
+        timed_out = interrupted = False
+        try:
+            deadline = started + timeout
+            while True:
+                try:
+                    proc.wait(timeout=min(0.2, max(0.01, deadline - time.monotonic())))
+                    break
+                except subprocess.TimeoutExpired:
+                    pass
+                if stop is not None and stop.is_set():
+                    interrupted = True
+                    break
+                if time.monotonic() >= deadline:
+                    timed_out = True
+                    break
+        finally:
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)     # whatever is left in its group
+            except (ProcessLookupError, PermissionError):
+                pass
+            proc.wait()
+            with _LIVE_LOCK:
+                _LIVE.discard(proc)
+            if not self.sandbox:
+                _kill_marked(token)
+        code = None if (timed_out or interrupted) else proc.returncode
+        return RunResult(code, timed_out, interrupted, time.monotonic() - started)
