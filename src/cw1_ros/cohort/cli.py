@@ -179,9 +179,10 @@ def main(argv=None) -> int:
     except OSError as exc:
         print("grade_cohort: cannot make %s: %s" % (out, exc.strerror), file=sys.stderr)
         return EXIT_CANNOT
-    work = tempfile.mkdtemp(prefix="cw1_cohort_")
+    runner = Runner(sandbox=not args.no_sandbox, hide=hide + [out], need=_needed_paths(checker))
+    work = tempfile.mkdtemp(prefix="cw1_cohort_", dir=runner.work_parent())
     os.chmod(work, 0o711)
-    runner = Runner(sandbox=not args.no_sandbox, hide=hide + [out, work], need=_needed_paths(checker))
+    runner.hide(work)
     try:
         try:
             runner.probe()

@@ -155,6 +155,10 @@ class Runner:
                 needed.add(os.path.realpath(p))
         self.needed = sorted(needed)
 
+    def hide(self, path: str):
+        """Hide one more folder in every sandbox (the work folder, made after the runner)."""
+        self.hidden = sorted(set(self.hidden) | {os.path.realpath(path)})
+
     # ---------------------------------------------------------------------------------------
     def _limits_prefix(self) -> List[str]:
         lim = self.limits
@@ -201,6 +205,20 @@ class Runner:
                     except OSError:
                         pass
 
+    def work_parent(self) -> str:
+        """Where the work folders go: the temporary folder, or /tmp when the sandbox runs as
+        nobody and nobody cannot reach the temporary folder (a private TMPDIR)."""
+        parent = tempfile.gettempdir()
+        if self.as_nobody:
+            path = os.path.realpath(parent)
+            while True:
+                if not os.stat(path).st_mode & 0o001:
+                    return "/tmp"
+                if path == "/":
+                    return parent
+                path = os.path.dirname(path)
+        return parent
+
     def probe(self):
         """Raise SandboxUnavailable when a sandbox cannot be made here (no bubblewrap, no user
         namespaces, ...), with the reason."""
@@ -212,7 +230,7 @@ class Runner:
         for tool in ("prlimit",) + (("setpriv",) if self.as_nobody else ()):
             if not shutil.which(tool):
                 raise SandboxUnavailable("%s (util-linux) is not installed" % tool)
-        ws = tempfile.mkdtemp(prefix="cw1_sandbox_probe_")
+        ws = tempfile.mkdtemp(prefix="cw1_sandbox_probe_", dir=self.work_parent())
         try:
             os.chmod(ws, 0o755)
             self.prepare(ws)
