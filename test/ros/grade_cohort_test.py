@@ -301,8 +301,8 @@ class GradeCohortTest(unittest.TestCase):
         self.assertEqual(rc, 0, output)
         self.assertNotIn("(unchanged, not graded again)", output)
         shard2 = [r["student"] for r in read_gradebook(os.path.join(s2, "gradebook.csv"))]
-        self.assertEqual(output.count(" graded, ") + output.count(" partial, ") + output.count(" error, "), len(shard2),
-                         output)
+        graded_lines = [ln for ln in output.splitlines() if ln.startswith("[") and "(unchanged" not in ln]
+        self.assertEqual(len(graded_lines), len(shard2), output)
 
     def test_student_mode_and_no_sandbox(self):
         cohort_dir = self.folder("students")
