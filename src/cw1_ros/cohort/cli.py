@@ -200,7 +200,7 @@ def main(argv=None) -> int:
         progress = Progress(len(selected))
         done, interrupted = grade_all(selected, settings, runner, jobs, _describe(rubric, out), progress)
         keys = sorted(done)
-        if args.student and not interrupted or not args.student:
+        if not (args.student and interrupted):
             run = {"sandbox": runner.sandbox, "no_sandbox_runs": [] if runner.sandbox else [out],
                    "shard": args.shard or "", "interrupted": interrupted,
                    "not_graded": sorted(s.key for s in selected if s.key not in done),
