@@ -181,3 +181,15 @@ def test_bench_node_quick(tmp_path):
     for kind in ("fkine", "rsp", "seed"):
         assert payload["main"][kind]["handled"] > 0, kind
     assert payload["main"]["fkine"]["max_position_error_m"] < 1e-9
+
+
+def test_bench_cohort_quick(tmp_path):
+    tables, payload = run_bench("bench_cohort", tmp_path, timeout=240)
+    _, rows = table(tables, "Part 8a - grading a cohort of 2 students")
+    assert first_cells(rows) == ["-j 1", "-j 2"]
+    assert all(NUMBER.match(r[2]) and r[1] == "2" for r in rows)
+    _, rows = table(tables, "Part 8b - the speed-up of -j 2")
+    assert first_cells(rows)[0].startswith("-j 2 against -j 1")
+    assert rows[2][1] == "yes"                     # both runs wrote the same gradebook
+    assert set(payload["runs"]) == {"-j 1", "-j 2", "subset -j 1, sandbox", "subset -j 1, --no-sandbox"}
+    assert all(r["statuses"] == {"graded": r["students"]} for r in payload["runs"].values())
