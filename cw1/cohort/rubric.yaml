@@ -16,6 +16,8 @@ nodes:
 # Marks of each check, by the check names of the checker's --json result. A number is the
 # marks of a check that passes; advice earns them too. {marks: N, advice: F} earns F * N for
 # advice (0 <= F <= 1). Failed, errored or absent checks earn nothing; a missing part earns 0.
+# Only checks the checker always reports earn marks here ("frames for every reading", for one,
+# is a row only when some reading got no frames: its failure shows in the geometry anyway).
 parts:
   q4_zyx:
     field layout: 2
@@ -39,11 +41,9 @@ parts:
     w < 0: 2
   q5b:
     frames found: 3
-    5b geometry (a): 17
-    frames for every reading: 2
+    5b geometry (a): 19
     5b model (b): {marks: 3, advice: 0}
   q5d:
     frames found: 3
-    5d DH frames (a): 17
-    frames for every reading: 2
+    5d DH frames (a): 19
     5d joint positions (b): {marks: 3, advice: 0}
