@@ -176,7 +176,7 @@ class GradeCohortTest(unittest.TestCase):
         for entry in os.listdir(cohort_dir):                           # keep the three of them
             if not any(("_%s_" % e.key) in entry for e in expects):
                 shutil.rmtree(os.path.join(cohort_dir, entry))
-        timeout = 100
+        timeout = 60
         rc, output, elapsed = self.grade(cohort_dir, "--out", out, "-j", "2", "--timeout", str(timeout))
         self.assertEqual(rc, 0, output)
         self.assert_expected(out, [e for e in expects if not e.hostile], output)
