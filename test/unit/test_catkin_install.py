@@ -151,6 +151,17 @@ def test_programs_are_installed(ws):
         assert (bin_dir / program).read_text().startswith(f"#!{SYS_PY}\n"), program
 
 
+def test_grade_cohort_runs_from_the_install_space(ws):
+    """grade_cohort.py is installed, and its default rubric with the library (package data)."""
+    probe = "from cw1.cohort.rubric import load_rubric, DEFAULT_RUBRIC; print(load_rubric().total, DEFAULT_RUBRIC)"
+    proc = _installed(ws, f"rosrun cw1 grade_cohort.py --help && {SYS_PY} -c '{probe}'")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "usage: grade_cohort.py" in proc.stdout
+    total, path = proc.stdout.strip().splitlines()[-1].split()
+    assert float(total) == 100
+    assert Path(path).is_file() and ws / "install" in Path(path).parents, path
+
+
 def _table(text):
     """{joint: [a, alpha, d, theta, polarity, offset]} from urdf_to_dh's printed table."""
     rows = {}
