@@ -194,3 +194,15 @@ def test_bench_checker_quick(tmp_path):
     assert correct["exit"] == 0 and "Q5b PASS" in correct["verdicts"] and "Q5d PASS" in correct["verdicts"]
     assert "Q5b PASS" in flood["verdicts"]
     assert correct["peak_rss_mib"] > 10
+
+
+def test_bench_cohort_quick(tmp_path):
+    tables, payload = run_bench("bench_cohort", tmp_path, timeout=240)
+    _, rows = table(tables, "Part 8a - grading a cohort of 2 students")
+    assert first_cells(rows) == ["-j 1", "-j 2"]
+    assert all(NUMBER.match(r[2]) and r[1] == "2" for r in rows)
+    _, rows = table(tables, "Part 8b - the speed-up of -j 2")
+    assert first_cells(rows)[0].startswith("-j 2 against -j 1")
+    assert rows[2][1] == "yes"                     # both runs wrote the same gradebook
+    assert set(payload["runs"]) == {"-j 1", "-j 2", "subset -j 1, sandbox", "subset -j 1, --no-sandbox"}
+    assert all(r["statuses"] == {"graded": r["students"]} for r in payload["runs"].values())

@@ -151,6 +151,17 @@ def test_programs_are_installed(ws):
         assert (bin_dir / program).read_text().startswith(f"#!{SYS_PY}\n"), program
 
 
+def test_grade_cohort_runs_from_the_install_space(ws):
+    """grade_cohort.py is installed, and its default rubric with the library (package data)."""
+    probe = "from cw1.cohort.rubric import load_rubric, DEFAULT_RUBRIC; print(load_rubric().total, DEFAULT_RUBRIC)"
+    proc = _installed(ws, f"rosrun cw1 grade_cohort.py --help && {SYS_PY} -c '{probe}'")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "usage: grade_cohort.py" in proc.stdout
+    total, path = proc.stdout.strip().splitlines()[-1].split()
+    assert float(total) == 100
+    assert Path(path).is_file() and ws / "install" in Path(path).parents, path
+
+
 def _table(text):
     """{joint: [a, alpha, d, theta, polarity, offset]} from urdf_to_dh's printed table."""
     rows = {}
@@ -194,7 +205,8 @@ def test_launch_and_rosrun_from_the_install_space(ws):
         text = log.read_text()
         assert result.returncode == 0, result.stderr[-3000:] + text[-3000:]
         got = json.loads(result.stdout.strip().splitlines()[-1])
-        assert Path(got["cw1"]).is_relative_to(ws / "install"), got["cw1"]
+        install = ws / "install"
+        assert install == Path(got["cw1"]) or install in Path(got["cw1"]).parents, got["cw1"]
         assert sorted(got["frames"]) == sorted(FRAMES), text[-3000:]
         assert all(np.isfinite(v).all() for v in got["frames"].values())
         assert got["A6"] is False
