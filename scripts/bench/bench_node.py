@@ -600,7 +600,7 @@ def table_system(runs, rsp, rate, duration):
                         "turn, each in new processes.  'robot_state_publisher alone' is Part 1's "
                         "anchor row (its own process, same stream).")
     out = {}
-    tab.add("robot_state_publisher alone (Part 1)", f"-",
+    tab.add("robot_state_publisher alone (Part 1)", "-",
             f"{100 * rsp['fraction']:.2f} %", f"{rsp['cpu_per_msg_s'] * 1e6:.0f}",
             f"{rsp['cpu_per_msg_s'] * 1e6:.0f}", "-", "-", "1.00x")
     for kind in SYSTEMS:
