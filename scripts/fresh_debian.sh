@@ -15,7 +15,8 @@
 #                     an independent youBot URDF skip without it)
 #
 # A maintainer tool, not part of CI: it needs root (debootstrap, mount, chroot) and downloads about
-# a gigabyte. It makes a minbase root with debootstrap, mounts /proc, /sys, /dev, /dev/pts and a
+# a gigabyte. It makes a minbase root with debootstrap, binds it onto itself (a mount point, as
+# bubblewrap needs), mounts /proc, /sys, /dev, /dev/pts and a
 # tmpfs on /dev/shm, clones the package into it, installs make, git and ca-certificates (and sudo
 # with --user), and runs each command under `env -i HOME=... PATH=/usr/local/bin:/usr/bin:/bin`,
 # printing both results at the end. If the host reaches PyPI through a TLS proxy that only it trusts,
@@ -88,6 +89,9 @@ debootstrap --variant=minbase "${cache_opt[@]}" "$release" "$root" "$mirror" > "
   || { tail -n 20 "$logs/debootstrap.log"; log "debootstrap failed"; exit 1; }
 log "debootstrap: $(( $(date +%s) - t0 )) s"
 
+# The root a mount point of its own: bubblewrap (the cohort grader's sandbox) calls pivot_root,
+# which a plain chroot's root refuses.
+mount --bind "$root" "$root"
 mount -t proc proc "$root/proc"
 mount -t sysfs sysfs "$root/sys"
 mount --bind /dev "$root/dev"

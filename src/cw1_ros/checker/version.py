@@ -9,7 +9,7 @@ import re
 
 __all__ = ["checker_version"]
 
-_HERE = os.path.dirname(os.path.abspath(__file__))
+_HERE = os.path.dirname(os.path.realpath(__file__))
 
 
 def _package_root():

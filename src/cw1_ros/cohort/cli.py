@@ -29,7 +29,7 @@ from .sandbox import Runner, SandboxUnavailable
 __all__ = ["main", "parse_args"]
 
 EXIT_DONE, EXIT_NOT_PASSED, EXIT_CANNOT, EXIT_INTERRUPTED = 0, 1, 2, 130
-_HERE = os.path.dirname(os.path.abspath(__file__))
+_HERE = os.path.dirname(os.path.realpath(__file__))
 
 
 def _package_root() -> Optional[str]:
