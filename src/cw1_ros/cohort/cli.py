@@ -111,7 +111,7 @@ def _describe(rubric, out):
 
 def _needed_paths(checker: str) -> List[str]:
     """What the grading inside the sandbox reads: this package, its workspaces, the venv, the checker."""
-    need = [os.path.dirname(os.path.abspath(checker))]
+    need = [os.path.dirname(os.path.realpath(checker))]
     root = _package_root()
     if root:
         need.append(root)

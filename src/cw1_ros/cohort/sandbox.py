@@ -148,12 +148,9 @@ class Runner:
         hidden |= {os.path.realpath(p) for p in hide if p}
         hidden.discard("/")
         self.hidden = sorted(hidden)
-        needed = set()
-        for p in need:
-            if p and os.path.exists(p):
-                needed.add(os.path.abspath(p))
-                needed.add(os.path.realpath(p))
-        self.needed = sorted(needed)
+        # by their real paths: a bind onto a path through a link fails (the link's folder is
+        # bound already, and the link resolves inside the sandbox once its target is bound)
+        self.needed = sorted({os.path.realpath(p) for p in need if p and os.path.exists(p)})
 
     def hide(self, path: str):
         """Hide one more folder in every sandbox (the work folder, made after the runner)."""
