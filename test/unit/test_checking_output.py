@@ -190,3 +190,62 @@ def test_checker_version_changes_with_the_grading_code(tmp_path):
                          env={"PATH": os.environ.get("PATH", ""), "PYTHONPATH": os.pathsep.join(sys.path)})
     names = {os.path.basename(p) for p in out.stdout.split()}
     assert {"q4.py", "q5.py", "session.py", "dh.py", "youbot_5d.bag", "youbot_arm.urdf.xacro"} <= names
+
+
+def test_timeouts_stop_only_their_category():
+    """A service that hangs for some inputs: each category gets its own three tries; one silent
+    in two categories gets one call in each category after them; answers in between count."""
+    import threading
+    from cw1_ros.checker import q4 as ros_q4
+
+    class Response:
+        def __init__(self, q):
+            self.q = q
+
+    class Request:
+        pass
+
+    class Cls:
+        _request_class = Request
+
+    class Layout:
+        def fill(self, msg, values):
+            msg.values = values
+
+        def read(self, response):
+            return (0.0, 0.0, 0.0)
+
+    release = threading.Event()
+    calls = []
+
+    class Proxy:
+        def call(self, request):
+            calls.append(request.values)
+            if hang(request.values):
+                release.wait(5)
+            return Response(request.values)
+
+    cases = ck.quaternion_cases(0)
+    hanging = {ck.IDENTITY, ck.RANDOM, ck.SIGN, ck.GIMBAL, ck.TINY}
+    by_value = {c.value: c.category for c in cases}
+
+    def hang(values):
+        return by_value[tuple(values)] in hanging
+
+    found = ros_q4.FoundService("q4_zyx", "/quat2zyx", "pkg/srv", "/node", Cls, Layout(), Layout())
+    try:
+        answers = ros_q4.ask(found, cases, 0.05, make_proxy=Proxy)
+    finally:
+        release.set()
+    per = {}
+    for case, answer in zip(cases, answers):
+        per.setdefault(case.category, []).append(answer)
+
+    def asked(cat):
+        return sum(1 for a in per[cat] if not (isinstance(a, str) and a.startswith("not asked")))
+    assert asked(ck.IDENTITY) == 1 and asked(ck.RANDOM) == 3          # each its own three tries
+    assert all(isinstance(a, str) for a in per[ck.RANDOM])
+    assert asked(ck.SIGN) == 1 and asked(ck.GIMBAL) == 1                # silent twice: one call each
+    assert per[ck.NEAR_GIMBAL] == [(0.0, 0.0, 0.0)] * len(per[ck.NEAR_GIMBAL])   # it answers here
+    assert asked(ck.TINY) == 1 and per[ck.HALF_TURN][0] == (0.0, 0.0, 0.0)
+    assert "1 call in a row got no answer" in per[ck.TINY][1]

@@ -6,7 +6,9 @@ type's request and response map onto a Q4 layout (:func:`cw1.checking.classify_s
 older ``/quatozyx``, ``/quattorodrigues``, ``/rotmattoquat``; a name other than the template's is
 advice).  The srv classes are loaded by type name from the caller's workspaces
 (``roslib.message.get_service_class``).  Each case is one call with a timeout; after
-:data:`MAX_TIMEOUTS` unanswered calls in a row the rest of *that category* is not asked.
+:data:`MAX_TIMEOUTS` unanswered calls in a row the rest of *that category* is not asked, and a
+service that answered nothing in two categories gets one call in each category after them (a
+hanging service costs 11 timeouts, not 25).
 """
 import re
 import threading
@@ -156,24 +158,33 @@ def _call(proxy, request, timeout):
     return box["response"], None
 
 
-def ask(found: FoundService, cases, timeout):
+def ask(found: FoundService, cases, timeout, make_proxy=None):
     """The answers of the service to ``cases``: numbers, or a str saying why there is none.
 
     One persistent connection, made again after a call that failed or timed out (a call left
-    hanging keeps its own, so the next one never waits behind it)."""
-    import rospy
+    hanging keeps its own, so the next one never waits behind it).  make_proxy() makes the
+    connection (default: a persistent rospy.ServiceProxy of the service)."""
+    if make_proxy is None:
+        import rospy
+
+        def make_proxy():
+            return rospy.ServiceProxy(found.name, found.cls, persistent=True)
     proxy = None
-    answers, timeouts, category = [], 0, None
+    answers, timeouts, asked, category, silent = [], 0, 0, None, 0
     for case in cases:
         if case.category != category:
-            category, timeouts = case.category, 0
-        if timeouts >= MAX_TIMEOUTS:
-            answers.append("not asked: %d calls in a row got no answer" % timeouts)
+            silent += asked > 0 and timeouts == asked       # every call of the category unanswered
+            category, timeouts, asked = case.category, 0, 0
+        # a service silent in two categories gets one call per category from then on
+        budget = MAX_TIMEOUTS if silent < 2 else 1
+        if timeouts >= budget:
+            answers.append("not asked: %d %s in a row got no answer" % (timeouts, "call" if timeouts == 1 else "calls"))
             continue
         request = found.cls._request_class()
         found.request.fill(request, case.value)
         if proxy is None:
-            proxy = rospy.ServiceProxy(found.name, found.cls, persistent=True)
+            proxy = make_proxy()
+        asked += 1
         response, why = _call(proxy, request, timeout)
         if why is not None and not why.startswith("service error"):
             proxy = None            # a broken or hanging connection: the next call makes a new one
