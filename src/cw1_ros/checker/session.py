@@ -92,7 +92,10 @@ class Session:
         if not master_online():
             if opts.runs and not opts.launches:
                 port = urlparse(uri).port or 11311
-                self.procs.start(Command("roscore -p %d" % port, ("roscore", "-p", str(port)), "roscore"))
+                # the master alone (what roscore starts besides it, rosout and a roslaunch, costs
+                # three times its CPU and a second, and no check needs it)
+                self.procs.start(Command("rosmaster --core -p %d" % port,
+                                         ("rosmaster", "--core", "-p", str(port), "-w", "3"), "roscore"))
             elif not opts.launches:
                 raise CannotCheck("no ROS master at %s: start roscore and the submission's nodes, or give "
                                   "--launch / --run" % uri)
