@@ -249,3 +249,15 @@ def test_timeouts_stop_only_their_category():
     assert per[ck.NEAR_GIMBAL] == [(0.0, 0.0, 0.0)] * len(per[ck.NEAR_GIMBAL])   # it answers here
     assert asked(ck.TINY) == 1 and per[ck.HALF_TURN][0] == (0.0, 0.0, 0.0)
     assert "1 call in a row got no answer" in per[ck.TINY][1]
+
+
+def test_submission_commands_run_niced_the_master_not(tmp_path):
+    procs = processes.Processes(str(tmp_path))
+    code = "import os, resource; print(os.nice(0), resource.getrlimit(resource.RLIMIT_FSIZE)[0])"
+    node = procs.start(processes.parse_command("%s -c %r" % (sys.executable, code), "run"))
+    master = procs.start(processes.Command("m", (sys.executable, "-c", code), "roscore"))
+    for p in (node, master):
+        p.popen.wait(20)
+    base = os.nice(0)
+    assert open(node.log).read().split() == [str(base + processes.STUDENT_NICE), str(processes.FILE_SIZE_LIMIT)]
+    assert open(master.log).read().split() == [str(base), str(processes.FILE_SIZE_LIMIT)]

@@ -2,8 +2,8 @@
 
 Every command runs in a process group of its own, with stdout and stderr in a log file of the
 check's own temporary folder, a private ``HOME``, ``ROS_HOME``, ``ROS_LOG_DIR`` and ``TMPDIR``
-under that folder, only the environment a ROS program needs (:func:`child_env`) and a limit on
-the size of any file it writes.  The checker makes itself a *child subreaper*
+under that folder, only the environment a ROS program needs (:func:`child_env`), a limit on
+the size of any file it writes and (the submission's commands) a lower scheduling priority.  The checker makes itself a *child subreaper*
 (``PR_SET_CHILD_SUBREAPER``): a descendant that leaves its process group (``setsid``) or whose
 parent dies is re-parented to the checker, so :meth:`Processes.stop` finds and ends the whole
 tree — a leftover ``/quat2zyx`` never answers for the next submission.
@@ -27,11 +27,13 @@ from cw1.checking import logs
 from cw1.checking.q5 import part_for_file
 
 __all__ = ["Command", "Proc", "Processes", "child_env", "parse_command", "FILE_SIZE_LIMIT",
-           "NODE_GRACE", "LAUNCH_GRACE"]
+           "NODE_GRACE", "LAUNCH_GRACE", "STUDENT_NICE"]
 
 #: Largest file a started program may write [bytes] (its log included: a node that prints
 #: without end is stopped by SIGXFSZ there).
 FILE_SIZE_LIMIT = 64 * 1024 * 1024
+#: Niceness added to the submission's commands (--run, --launch), not to the master.
+STUDENT_NICE = 10
 #: Seconds a node (rosrun) gets to end after SIGINT before SIGTERM.
 NODE_GRACE = 5.0
 #: Seconds roslaunch gets after SIGINT: more than the 15 s + 2 s it gives its own nodes.
@@ -205,6 +207,13 @@ def _limits():
     resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
 
 
+def _student_limits():
+    """The limits, and a lower scheduling priority: a node that spins (a /tf flood) cannot
+    starve the checker's timing or the other checks of a cohort running beside it."""
+    _limits()
+    os.nice(STUDENT_NICE)
+
+
 class Processes:
     """The commands of one check, in start order; their logs in ``<base_dir>/logs``."""
 
@@ -222,7 +231,8 @@ class Processes:
             try:
                 popen = subprocess.Popen(list(command.argv), stdout=out, stderr=subprocess.STDOUT,
                                          stdin=subprocess.DEVNULL, start_new_session=True,
-                                         env=self.env, cwd=self.env["HOME"], preexec_fn=_limits)
+                                         env=self.env, cwd=self.env["HOME"],
+                                         preexec_fn=_limits if command.kind == "roscore" else _student_limits)
                 proc = Proc(command, popen, log, time.monotonic())
             except OSError as exc:
                 proc = Proc(command, None, log, time.monotonic(), ended=time.monotonic(), returncode=127,
