@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Benchmark of check_submission.py: what one submission's whole check costs.
 
-Part C1  the whole check (start the nodes and a roscore, find the parts, grade, stop) of
+Part C1  the whole check (start a master and the nodes, find the parts, grade, stop) of
          fixture submissions (test/fixtures/submissions/msgs_layout): the correct nodes in the
          template's layout, a student-style 5b node (joints by index, Time.now() stamps, one
          sendTransform per frame), a 5b node flooding /tf at full speed, a 5d node that dies at
@@ -9,7 +9,7 @@ Part C1  the whole check (start the nodes and a roscore, find the parts, grade, 
 Part C2  a missing part: --q5d expected with no 5d node started, against the same check
          without --q5d; the difference is what the missing part costs (compare --wait).
 
-Each check starts its own roscore on a free loopback port.  The fixture stack is built once in
+Each check starts its own master (the checker's `rosmaster --core`) on a free loopback port.  The fixture stack is built once in
 a temporary catkin workspace.
 
 Usage:  python scripts/bench/bench_checker.py [--quick] [--runs N]
@@ -102,7 +102,7 @@ def main():
         c1 = bl.Table("Part C1 - one submission's whole check",
                       ["submission", "wall s (median)", "start", "discover", "Q4", "Q5", "stop",
                        "peak memory MiB", "exit", "verdicts"],
-                      note="%d check(s) each; start = roscore and the nodes, discover = until every "
+                      note="%d check(s) each; start = the master and the nodes, discover = until every "
                            "expected part is found, stop = every process tree ended. Target: a correct "
                            "submission <= 10 s; a node flooding /tf <= 2x that and <= 200 MiB." % runs)
         figures = {}
