@@ -14,11 +14,12 @@
 #   --reference-urdf FILE   copy FILE into the root and pass CW1_REFERENCE_URDF (the tests against
 #                     an independent youBot URDF skip without it)
 #
-# A maintainer tool, not part of CI: it needs root (debootstrap, mount, chroot) and downloads about
+# A maintainer tool, not part of CI: it needs root (debootstrap, mount, unshare) and downloads about
 # a gigabyte. It makes a minbase root with debootstrap, binds it onto itself (a mount point, as
-# bubblewrap needs), mounts /proc, /sys, /dev, /dev/pts and a
+# pivot_root and bubblewrap need), mounts /proc, /sys, /dev, /dev/pts and a
 # tmpfs on /dev/shm, clones the package into it, installs make, git and ca-certificates (and sudo
-# with --user), and runs each command under `env -i HOME=... PATH=/usr/local/bin:/usr/bin:/bin`,
+# with --user), and runs each command, entered by pivot_root in a mount namespace of its own (a
+# chrooted process may not make user namespaces, which the cohort grader's sandbox needs), under `env -i HOME=... PATH=/usr/local/bin:/usr/bin:/bin`,
 # printing both results at the end. If the host reaches PyPI through a TLS proxy that only it trusts,
 # the files named by its PIP_CERT / REQUESTS_CA_BUNDLE are copied into the root and the variables
 # passed on (as are PIP_INDEX_URL, PIP_EXTRA_INDEX_URL, PIP_TRUSTED_HOST and the proxy variables).
@@ -48,7 +49,7 @@ while [ $# -gt 0 ]; do
   shift
 done
 [ -n "$release" ] || usage
-[ "$(id -u)" = 0 ] || { echo "fresh_debian.sh: needs root (debootstrap, mount, chroot)" >&2; exit 2; }
+[ "$(id -u)" = 0 ] || { echo "fresh_debian.sh: needs root (debootstrap, mount, unshare)" >&2; exit 2; }
 command -v debootstrap >/dev/null || { echo "fresh_debian.sh: apt-get install debootstrap" >&2; exit 2; }
 repo=$(cd "${repo:-$(dirname "$0")/..}" && git rev-parse --show-toplevel)
 stamp=$(date -u +%Y%m%dT%H%M%SZ)
@@ -89,8 +90,7 @@ debootstrap --variant=minbase "${cache_opt[@]}" "$release" "$root" "$mirror" > "
   || { tail -n 20 "$logs/debootstrap.log"; log "debootstrap failed"; exit 1; }
 log "debootstrap: $(( $(date +%s) - t0 )) s"
 
-# The root a mount point of its own: bubblewrap (the cohort grader's sandbox) calls pivot_root,
-# which a plain chroot's root refuses.
+# The root a mount point of its own, as pivot_root (below) and bubblewrap need.
 mount --bind "$root" "$root"
 mount -t proc proc "$root/proc"
 mount -t sysfs sysfs "$root/sys"
@@ -126,7 +126,15 @@ for var in PIP_INDEX_URL PIP_EXTRA_INDEX_URL PIP_TRUSTED_HOST PIP_DEFAULT_TIMEOU
            http_proxy https_proxy no_proxy HTTP_PROXY HTTPS_PROXY NO_PROXY; do
   [ -n "${!var:-}" ] && envs+=("$var=${!var}")
 done
-in_root() { chroot "$root" /usr/bin/env -i "${envs[@]}" "$@"; }
+# Into the root by pivot_root in a mount namespace of its own, not chroot: the kernel refuses user
+# namespaces to a chrooted process, and the cohort grader's sandbox (bubblewrap as nobody) needs
+# them, as on a real machine. The host's tree, the old root at /.host, is unmounted at once.
+mkdir -p "$root/.host"
+in_root() {
+  unshare --mount --propagation private /bin/sh -c \
+    'cd "$0" && pivot_root . .host && cd / && umount -l /.host && exec /usr/bin/env -i "$@"' \
+    "$root" "${envs[@]}" "$@"
+}
 
 t0=$(date +%s)
 base_pkgs="make git ca-certificates"

@@ -11,6 +11,7 @@ exit status.
 """
 import json
 import os
+import re
 import shutil
 import stat
 import subprocess
@@ -171,7 +172,10 @@ class CheckSubmissionsTest(unittest.TestCase):
         rc, parts, _ = self.check((Q4 % "cw1q4_node_xyz", B % "cw1q5b_node_timer", D % "cw1q5d_node_names"))
         got = self.assert_part(parts, "q5b", "pass", {"stamps": "advice", "half-turn frames": "advice",
                                                       "unusable joint states": "advice"})
-        self.assertIn("re-sends its frames about 20 times a second", got["tf messages per reading"]["detail"])
+        # the fixture sends at 20 Hz (rospy.Rate); the measured rate, on a loaded machine a little lower
+        rate = re.search(r"re-sends its frames about ([0-9.]+) times a second", got["tf messages per reading"]["detail"])
+        self.assertIsNotNone(rate, got["tf messages per reading"]["detail"])
+        self.assertTrue(15 <= float(rate.group(1)) <= 21, got["tf messages per reading"]["detail"])
         self.assert_part(parts, "q5d", "pass", {"frame names": "advice"}, {"frame names": ["arm5c_link_1..5"]})
         self.assertEqual(parts["q5d"]["names"], ["arm5c_link_%d" % i for i in range(1, 6)])
         got = self.assert_part(parts, "q4_zyx", "fail", words={"random": ["X-Y-Z decomposition"]})
