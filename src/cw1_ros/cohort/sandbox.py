@@ -2,6 +2,9 @@
 
 The sandbox of one run (:meth:`Runner.command`)::
 
+    [bwrap --dev-bind / / --tmpfs /root --ro-bind /root/cw1 ... --]
+                                       as root, when nobody could not reach what the grading needs
+                                       (a checkout in /root): a mount namespace that lays it open
     [setpriv --reuid=65534 ...]        as root: the run drops to the user nobody first
     prlimit --cpu --as --fsize --nofile --core=0 --
     bwrap --unshare-user --unshare-pid --unshare-net --unshare-ipc --unshare-uts --unshare-cgroup-try
@@ -51,6 +54,8 @@ _KEEP = ("CMAKE_PREFIX_PATH", "PYTHONPATH", "LD_LIBRARY_PATH", "PKG_CONFIG_PATH"
          "VIRTUAL_ENV")
 _DROP_ROS = ("ROS_MASTER_URI", "ROS_IP", "ROS_HOSTNAME", "ROS_IPV6", "ROS_NAMESPACE", "ROS_HOME", "ROS_LOG_DIR")
 _TOKEN_VAR = "CW1_COHORT_RUN"
+_NAMESPACE_HINT = (": it needs user namespaces (sysctl kernel.unprivileged_userns_clone=1, user.max_user_namespaces > 0;"
+                   " not in a chroot; in a container, one that allows them)")
 _LIVE = set()
 _LIVE_LOCK = threading.Lock()
 
@@ -102,6 +107,20 @@ def _under(path: str, top: str) -> bool:
     return path == top or path.startswith(top.rstrip("/") + "/")
 
 
+def _closed_ancestor(path: str) -> Optional[str]:
+    """The topmost folder above ``path`` that others (the user nobody) may not enter, or None."""
+    parts = path.strip("/").split("/")[:-1]
+    here = ""
+    for part in parts:
+        here += "/" + part
+        try:
+            if not os.stat(here).st_mode & 0o001:
+                return here
+        except OSError:
+            return None
+    return None
+
+
 def kill_all():
     """Kill every run in progress (Ctrl-C): each sandbox, and everything in it, ends."""
     with _LIVE_LOCK:
@@ -151,6 +170,43 @@ class Runner:
         # by their real paths: a bind onto a path through a link fails (the link's folder is
         # bound already, and the link resolves inside the sandbox once its target is bound)
         self.needed = sorted({os.path.realpath(p) for p in need if p and os.path.exists(p)})
+        # As root the sandbox runs as nobody, who may not reach what it needs (a checkout in
+        # /root, mode 0700): a first bubblewrap, still root, lays those paths open (see _staging).
+        self._stage = self._staging()
+
+    def _staging(self) -> List[str]:
+        """As root: the options of a first bubblewrap (root, no user namespace: a mount namespace
+        only) under which nobody can reach every needed path.  A folder on the way that nobody
+        may not enter (``/root``, mode 0700) gets an empty tmpfs of mode 0755 over it, the
+        folders between made (0755) and the needed path bound back; the sandbox proper, as
+        nobody, hides that folder again and binds the needed path from there.  [] when nobody
+        reaches everything (or not as root)."""
+        if not self.as_nobody:
+            return []
+        closed = {}
+        for p in self.needed:
+            top = _closed_ancestor(p)
+            if top:
+                closed[p] = top
+        # a needed path inside another one that is laid open comes with it
+        staged = [p for p in sorted(closed) if not any(q != p and _under(p, q) for q in closed)]
+        tops, dirs, binds = set(), set(), []
+        for p in staged:
+            top = closed[p]
+            tops.add(top)
+            parent = os.path.dirname(p)
+            while parent != top and _under(parent, top):
+                dirs.add(parent)
+                parent = os.path.dirname(parent)
+            binds.append(p)
+        out = []
+        for top in sorted(tops, key=_depth):
+            out += ["--perms", "0755", "--size", str(1024 * 1024), "--tmpfs", top]
+        for d in sorted(dirs, key=lambda d: (_depth(d), d)):
+            out += ["--perms", "0755", "--dir", d]
+        for p in sorted(binds, key=lambda p: (_depth(p), p)):
+            out += ["--ro-bind", p, p]
+        return out
 
     def hide(self, path: str):
         """Hide one more folder in every sandbox (the work folder, made after the runner)."""
@@ -181,8 +237,10 @@ class Runner:
         if not self.sandbox:
             return self._limits_prefix() + list(argv)
         prefix = []
+        if self._stage:
+            prefix = [self.bwrap, "--dev-bind", "/", "/", "--die-with-parent"] + self._stage + ["--"]
         if self.as_nobody:
-            prefix = ["setpriv", "--reuid=%d" % NOBODY[0], "--regid=%d" % NOBODY[1], "--clear-groups",
+            prefix += ["setpriv", "--reuid=%d" % NOBODY[0], "--regid=%d" % NOBODY[1], "--clear-groups",
                       "--inh-caps=-all", "--"]
         bw = [self.bwrap, "--unshare-user", "--unshare-pid", "--unshare-net", "--unshare-ipc", "--unshare-uts",
               "--unshare-cgroup-try", "--disable-userns", "--die-with-parent", "--new-session",
@@ -237,11 +295,10 @@ class Runner:
                                   timeout=30, env={"PATH": CLEAN_PATH})
             text = proc.stdout.decode("utf-8", "replace").strip()
             if proc.returncode != 0 or not os.path.isfile(os.path.join(ws, "probe")):
+                said = " ".join(text.splitlines()[-2:]) or "exit status %s" % proc.returncode
                 raise SandboxUnavailable(
-                    "bubblewrap cannot make the sandbox here (%s): it needs user namespaces "
-                    "(sysctl kernel.unprivileged_userns_clone=1, user.max_user_namespaces > 0; in a container, "
-                    "one that allows them), or give --no-sandbox to run student code with your own privileges"
-                    % (" ".join(text.splitlines()[-2:]) or "exit status %s" % proc.returncode))
+                    "bubblewrap cannot make the sandbox here (%s)%s, or give --no-sandbox to run student code "
+                    "with your own privileges" % (said, _NAMESPACE_HINT if "namespace" in said.lower() else ""))
             unreadable = [ln[len("cannot read "):] for ln in text.splitlines() if ln.startswith("cannot read ")]
             if unreadable:
                 raise SandboxUnavailable(
