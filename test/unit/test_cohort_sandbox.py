@@ -92,5 +92,16 @@ def test_the_probe_blames_user_namespaces_only_when_bubblewrap_does(base, messag
     assert text.endswith("or give --no-sandbox to run student code with your own privileges"), text
 
 
+def test_a_bubblewrap_without_sized_tmpfs_gets_none(base):
+    """bubblewrap before 0.7 (Ubuntu 20.04 and 22.04) has no --size: the tmpfs mounts go without it."""
+    program = base / "bwrap"
+    program.write_text("#!/bin/sh\nprintf 'usage: bwrap [OPTIONS...]\\n    --tmpfs DEST   Mount new tmpfs on DEST\\n'\n")
+    os.chmod(program, 0o755)
+    old = sandbox.Runner(bwrap=str(program)).command(["true"], str(base))
+    assert "--tmpfs" in old and "--size" not in old, old
+    new = sandbox.Runner().command(["true"], str(base))
+    assert "--size" in new, "this machine's bubblewrap (Debian 12/13: 0.8 and newer) sizes its tmpfs mounts"
+
+
 if __name__ == "__main__":
     sys.exit(subprocess.call([sys.executable, "-m", "pytest", "-q", __file__]))

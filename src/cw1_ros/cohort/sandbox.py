@@ -34,7 +34,9 @@ in their environment and killed (best effort).
 """
 from __future__ import annotations
 
+import functools
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -121,6 +123,19 @@ def _closed_ancestor(path: str) -> Optional[str]:
     return None
 
 
+@functools.lru_cache(maxsize=None)
+def _bwrap_options(bwrap: str) -> frozenset:
+    """The options this bubblewrap knows, from its --help (empty when it cannot be run)."""
+    if not bwrap:
+        return frozenset()
+    try:
+        text = subprocess.run([bwrap, "--help"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                              stdin=subprocess.DEVNULL, timeout=10, env={"PATH": CLEAN_PATH}).stdout
+    except (OSError, subprocess.SubprocessError):
+        return frozenset()
+    return frozenset(re.findall(r"^\s+(--[a-z0-9-]+)", text.decode("utf-8", "replace"), re.M))
+
+
 def kill_all():
     """Kill every run in progress (Ctrl-C): each sandbox, and everything in it, ends."""
     with _LIVE_LOCK:
@@ -172,7 +187,12 @@ class Runner:
         self.needed = sorted({os.path.realpath(p) for p in need if p and os.path.exists(p)})
         # As root the sandbox runs as nobody, who may not reach what it needs (a checkout in
         # /root, mode 0700): a first bubblewrap, still root, lays those paths open (see _staging).
+        # a tmpfs of limited size needs bubblewrap 0.7 (Debian 12 has 0.8; Ubuntu 20.04 0.4)
+        self._sized_tmpfs = sandbox and "--size" in _bwrap_options(self.bwrap)
         self._stage = self._staging()
+
+    def _size(self, size: int) -> List[str]:
+        return ["--size", str(size)] if self._sized_tmpfs else []
 
     def _staging(self) -> List[str]:
         """As root: the options of a first bubblewrap (root, no user namespace: a mount namespace
@@ -201,7 +221,7 @@ class Runner:
             binds.append(p)
         out = []
         for top in sorted(tops, key=_depth):
-            out += ["--perms", "0755", "--size", str(1024 * 1024), "--tmpfs", top]
+            out += ["--perms", "0755"] + self._size(1024 * 1024) + ["--tmpfs", top]
         for d in sorted(dirs, key=lambda d: (_depth(d), d)):
             out += ["--perms", "0755", "--dir", d]
         for p in sorted(binds, key=lambda p: (_depth(p), p)):
@@ -222,7 +242,7 @@ class Runner:
         ops = []
         for p in self.hidden:
             size = self.limits.tmpfs_bytes if p in ("/tmp", "/var/tmp", "/dev/shm") else 1024 * 1024
-            ops.append((_depth(p), 0, p, ["--size", str(size), "--tmpfs", p]))
+            ops.append((_depth(p), 0, p, self._size(size) + ["--tmpfs", p]))
         for p in self.needed:
             if any(_under(p, h) for h in self.hidden):
                 ops.append((_depth(p), 1, p, ["--ro-bind", p, p]))
