@@ -9,8 +9,8 @@ Part C1  the whole check (start a master and the nodes, find the parts, grade, s
 Part C2  a missing part: --q5d expected with no 5d node started, against the same check
          without --q5d; the difference is what the missing part costs (compare --wait).
 
-Each check starts its own master (the checker's `rosmaster --core`) on a free loopback port.  The fixture stack is built once in
-a temporary catkin workspace.
+Each check starts its own master (the checker's `rosmaster --core`) on a free loopback port.
+The fixture stack is built once in a temporary catkin workspace.
 
 Usage:  python scripts/bench/bench_checker.py [--quick] [--runs N]
 Raw figures go to bench/bench_checker.json.

@@ -69,10 +69,10 @@ def test_a_needed_folder_behind_a_private_one_is_readable(private_tree):
     assert (workspace / "in_workspace").read_text() == "written\n"
 
 
-def _fake_bwrap(base, message):
-    """A stand-in for bwrap that fails with bubblewrap's message."""
+def _fake_bwrap(base, body):
+    """A stand-in for bwrap: a shell script of ``body`` that nobody can run."""
     program = base / "bwrap"
-    program.write_text("#!/bin/sh\necho %s >&2\nexit 1\n" % shlex.quote(message))
+    program.write_text("#!/bin/sh\n" + body)
     os.chmod(program, 0o755)
     return str(program)
 
@@ -83,7 +83,7 @@ def _fake_bwrap(base, message):
     ("bwrap: Can't find source path /root/cw1: Permission denied", False),
 ])
 def test_the_probe_blames_user_namespaces_only_when_bubblewrap_does(base, message, blames_namespaces):
-    runner = sandbox.Runner(bwrap=_fake_bwrap(base, message))
+    runner = sandbox.Runner(bwrap=_fake_bwrap(base, "echo %s >&2\nexit 1\n" % shlex.quote(message)))
     with pytest.raises(sandbox.SandboxUnavailable, match="bubblewrap cannot make the sandbox here") as info:
         runner.probe()
     text = str(info.value)
@@ -94,10 +94,8 @@ def test_the_probe_blames_user_namespaces_only_when_bubblewrap_does(base, messag
 
 def test_a_bubblewrap_without_sized_tmpfs_gets_none(base):
     """bubblewrap before 0.7 (Ubuntu 20.04 and 22.04) has no --size: the tmpfs mounts go without it."""
-    program = base / "bwrap"
-    program.write_text("#!/bin/sh\nprintf 'usage: bwrap [OPTIONS...]\\n    --tmpfs DEST   Mount new tmpfs on DEST\\n'\n")
-    os.chmod(program, 0o755)
-    old = sandbox.Runner(bwrap=str(program)).command(["true"], str(base))
+    program = _fake_bwrap(base, "printf 'usage: bwrap [OPTIONS...]\\n    --tmpfs DEST   Mount new tmpfs on DEST\\n'\n")
+    old = sandbox.Runner(bwrap=program).command(["true"], str(base))
     assert "--tmpfs" in old and "--size" not in old, old
     new = sandbox.Runner().command(["true"], str(base))
     assert "--size" in new, "this machine's bubblewrap (Debian 12/13: 0.8 and newer) sizes its tmpfs mounts"

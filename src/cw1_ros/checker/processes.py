@@ -3,10 +3,11 @@
 Every command runs in a process group of its own, with stdout and stderr in a log file of the
 check's own temporary folder, a private ``HOME``, ``ROS_HOME``, ``ROS_LOG_DIR`` and ``TMPDIR``
 under that folder, only the environment a ROS program needs (:func:`child_env`), a limit on
-the size of any file it writes and (the submission's commands) a lower scheduling priority.  The checker makes itself a *child subreaper*
-(``PR_SET_CHILD_SUBREAPER``): a descendant that leaves its process group (``setsid``) or whose
-parent dies is re-parented to the checker, so :meth:`Processes.stop` finds and ends the whole
-tree — a leftover ``/quat2zyx`` never answers for the next submission.
+the size of any file it writes and (the submission's commands) a lower scheduling priority.
+The checker makes itself a *child subreaper* (``PR_SET_CHILD_SUBREAPER``): a descendant that
+leaves its process group (``setsid``) or whose parent dies is re-parented to the checker, so
+:meth:`Processes.stop` finds and ends the whole tree — a leftover ``/quat2zyx`` never answers
+for the next submission.
 
 Stopping is graceful first: SIGINT to every group at once (rospy and roslaunch shut down on
 it; roslaunch gives its nodes 15 s and 2 s more, so it gets :data:`LAUNCH_GRACE`), then

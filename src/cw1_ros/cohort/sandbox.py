@@ -56,6 +56,7 @@ _KEEP = ("CMAKE_PREFIX_PATH", "PYTHONPATH", "LD_LIBRARY_PATH", "PKG_CONFIG_PATH"
          "VIRTUAL_ENV")
 _DROP_ROS = ("ROS_MASTER_URI", "ROS_IP", "ROS_HOSTNAME", "ROS_IPV6", "ROS_NAMESPACE", "ROS_HOME", "ROS_LOG_DIR")
 _TOKEN_VAR = "CW1_COHORT_RUN"
+_SMALL_TMPFS = 1024 * 1024      # bytes: the empty tmpfs over a hidden folder other than /tmp and its like
 _NAMESPACE_HINT = (": it needs user namespaces (sysctl kernel.unprivileged_userns_clone=1, user.max_user_namespaces > 0;"
                    " not in a chroot; in a container, one that allows them)")
 _LIVE = set()
@@ -185,10 +186,10 @@ class Runner:
         # by their real paths: a bind onto a path through a link fails (the link's folder is
         # bound already, and the link resolves inside the sandbox once its target is bound)
         self.needed = sorted({os.path.realpath(p) for p in need if p and os.path.exists(p)})
-        # As root the sandbox runs as nobody, who may not reach what it needs (a checkout in
-        # /root, mode 0700): a first bubblewrap, still root, lays those paths open (see _staging).
         # a tmpfs of limited size needs bubblewrap 0.7 (Debian 12 has 0.8; Ubuntu 20.04 0.4)
         self._sized_tmpfs = sandbox and "--size" in _bwrap_options(self.bwrap)
+        # As root the sandbox runs as nobody, who may not reach what it needs (a checkout in
+        # /root, mode 0700): a first bubblewrap, still root, lays those paths open (see _staging).
         self._stage = self._staging()
 
     def _size(self, size: int) -> List[str]:
@@ -210,21 +211,20 @@ class Runner:
                 closed[p] = top
         # a needed path inside another one that is laid open comes with it
         staged = [p for p in sorted(closed) if not any(q != p and _under(p, q) for q in closed)]
-        tops, dirs, binds = set(), set(), []
+        tops, dirs = set(), set()
         for p in staged:
             top = closed[p]
             tops.add(top)
             parent = os.path.dirname(p)
-            while parent != top and _under(parent, top):
+            while parent != top:
                 dirs.add(parent)
                 parent = os.path.dirname(parent)
-            binds.append(p)
         out = []
         for top in sorted(tops, key=_depth):
-            out += ["--perms", "0755"] + self._size(1024 * 1024) + ["--tmpfs", top]
+            out += ["--perms", "0755"] + self._size(_SMALL_TMPFS) + ["--tmpfs", top]
         for d in sorted(dirs, key=lambda d: (_depth(d), d)):
             out += ["--perms", "0755", "--dir", d]
-        for p in sorted(binds, key=lambda p: (_depth(p), p)):
+        for p in sorted(staged, key=lambda p: (_depth(p), p)):
             out += ["--ro-bind", p, p]
         return out
 
@@ -241,7 +241,7 @@ class Runner:
     def _mounts(self, workspace: str) -> List[str]:
         ops = []
         for p in self.hidden:
-            size = self.limits.tmpfs_bytes if p in ("/tmp", "/var/tmp", "/dev/shm") else 1024 * 1024
+            size = self.limits.tmpfs_bytes if p in ("/tmp", "/var/tmp", "/dev/shm") else _SMALL_TMPFS
             ops.append((_depth(p), 0, p, self._size(size) + ["--tmpfs", p]))
         for p in self.needed:
             if any(_under(p, h) for h in self.hidden):
