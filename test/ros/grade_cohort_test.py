@@ -148,6 +148,11 @@ class GradeCohortTest(unittest.TestCase):
                 report = fh.read()
             for words in e.advice + ([e.why] if e.why else []):
                 self.assertIn(words, report, e.key)
+            # the checker's report names its outputs where the student finds them, not in the work folder
+            checker_report = report.partition("## The checker's report")[2]
+            self.assertNotIn("/cw1_cohort_", checker_report, e.key)
+            if "\nLogs: `" in checker_report:
+                self.assertIn("\nLogs: `logs`", checker_report, e.key)
         return rows
 
     # ------------------------------------------------------------------- the real checker

@@ -392,6 +392,18 @@ def error_record(student: Student, settings: Settings, runner: Runner, why: str)
     return record
 
 
+def _relative_to_report(path: str, checker_out: str):
+    """The checker's report names its outputs by their paths in the work folder, which is gone
+    when the student reads it: name them relative to OUT/<student>/ instead (its result.json,
+    its logs/ folder, where the checker's logs are copied)."""
+    with open(path, "rb") as fh:
+        text = fh.read()
+    top = os.fsencode(checker_out.rstrip(os.sep))
+    text = text.replace(top + os.fsencode(os.sep), b"").replace(top, b".")
+    with open(path, "wb") as fh:
+        fh.write(text)
+
+
 def _write(folder: str, work: str, root: str, record: StudentRecord, build_logs: List[str], check_log: str,
            checker_out: str):
     """OUT/<student>/: the checker's result, the logs' ends, then student.json (last).  What the
@@ -411,7 +423,9 @@ def _write(folder: str, work: str, root: str, record: StudentRecord, build_logs:
             tail_copy(path, os.path.join(logs, os.path.basename(path)))
     report = os.path.join(checker_out, "report.md")
     if os.path.isfile(report) and _inside(report, root):
-        tail_copy(report, os.path.join(logs, "checker_report.md"), 4 * LOG_TAIL)
+        copy = os.path.join(logs, "checker_report.md")
+        tail_copy(report, copy, 4 * LOG_TAIL)
+        _relative_to_report(copy, checker_out)
     kept = 0
     checker_logs = os.path.join(checker_out, "logs")
     for here, dirs, files in (os.walk(checker_logs) if _inside(checker_logs, root) else ()):
