@@ -41,7 +41,7 @@ $(VENV)/.requirements.stamp: requirements.txt
 	@[ -x $(VENV)/bin/python ] || $(SYS_PY) -m venv --system-site-packages $(VENV)
 	@$(VENV)/bin/python -m pip install -q --disable-pip-version-check -r requirements.txt 2>&1 \
 	  | grep -v 'is ignored: it is neither' || true
-	@$(VENV)/bin/python -c 'import xacro, urdf_parser_py, mpmath, pytest, hypothesis, vermin, rospy, numpy'
+	@$(VENV)/bin/python -c 'import xacro, urdf_parser_py, mpmath, pytest, hypothesis, vermin, copydetect, rospy, numpy'
 	@touch $@
 	@echo "venv: $(VENV) ready"
 
