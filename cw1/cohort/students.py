@@ -2,9 +2,10 @@
 
 A cohort is a folder as the learning platform exports it.  Every entry is one student:
 
-* a Moodle folder ``<Full Name>_<participant id>_assignsubmission_<plugin>_`` (or a file with
-  that prefix, Moodle's flat export): the student key is the participant id, the name is the
-  part before it.  Several entries with the same participant id are one student (the files of a
+* a Moodle folder ``<Full Name>_<participant id>_assignsubmission_<plugin>_`` (Moodle before 4.1;
+  ``…_assignsubmission_<plugin>`` without the last ``_`` from 4.1 on), or a file with that prefix
+  (Moodle's flat export): the student key is the participant id (the number of the grading
+  worksheet's ``Participant N``, see :mod:`.moodle`), the name is the part before it.  Several entries with the same participant id are one student (the files of a
   flat export);
 * any other folder or archive (``.zip``, ``.tar.gz``, ``.tgz``, ``.tar``, ``.tar.bz2``,
   ``.tar.xz``): the key is its base name without the archive suffix, and there is no name.
@@ -20,14 +21,14 @@ import re
 from dataclasses import dataclass, field
 from typing import List, Tuple
 
-__all__ = ["Student", "ARCHIVE_SUFFIXES", "archive_suffix", "parse_entry_name", "safe_key",
+__all__ = ["Student", "ARCHIVE_SUFFIXES", "archive_suffix", "parse_entry_name", "participant_id", "safe_key",
            "list_students", "student_from_path"]
 
 #: Archive suffixes the intake unpacks, longest first.
 ARCHIVE_SUFFIXES = (".tar.bz2", ".tar.xz", ".tar.gz", ".tbz2", ".txz", ".tgz", ".tar", ".zip")
 
-_MOODLE = re.compile(r"^(?P<name>.+?)_(?P<id>\d+)_assign(?:ment)?submission_(?P<plugin>[A-Za-z]+)_(?P<rest>.*)$",
-                     re.DOTALL)
+_MOODLE = re.compile(r"^(?P<name>.+?)_(?P<id>\d+)_assign(?:ment)?submission_(?P<plugin>[A-Za-z]+)"
+                     r"(?:_(?P<rest>.*))?$", re.DOTALL)
 _UNSAFE = re.compile(r"[^A-Za-z0-9._-]+")
 
 
@@ -52,7 +53,7 @@ class Student:
         out = []
         for src in self.sources:
             m = _MOODLE.match(os.path.basename(src))
-            out.append(m.group("rest") if m and not os.path.isdir(src) else "")
+            out.append(m.group("rest") or "" if m and not os.path.isdir(src) else "")
         return out
 
 
@@ -91,6 +92,13 @@ def parse_entry_name(entry: str, is_dir: bool) -> Tuple[str, str, bool]:
         if suffix:
             base = entry[:-len(suffix)]
     return safe_key(base), "", False
+
+
+def participant_id(entry: str) -> str:
+    """The Moodle participant id of an entry name of the cohort folder, or "" when it is none:
+    ``Full Name_123456_assignsubmission_file_`` (and ``…_file``, ``…_file_cw1.zip``) -> '123456'."""
+    m = _MOODLE.match(entry)
+    return m.group("id") if m else ""
 
 
 def list_students(folder: str) -> Tuple[List[Student], List[str]]:
