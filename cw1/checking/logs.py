@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 from typing import List, Optional, Tuple
 
 __all__ = ["SKIPPED_MARK", "CRLF_SHEBANG", "PYTHON_SHEBANG", "TUPLE_ASSERT_CAUSE", "read_log",
-           "first_error", "CallbackErrors", "callback_errors", "describe_exit"]
+           "first_error", "ending_cause", "CallbackErrors", "callback_errors", "describe_exit"]
 
 #: The line :func:`read_log` puts between the beginning and the end of a log it did not read
 #: whole (``%d``: the number of bytes left out).
@@ -435,6 +435,18 @@ def first_error(text: str) -> str:
         if m:
             return _short_paths(_clip(m.group("msg"), _MAX_TEXT))
     return ""
+
+
+def ending_cause(text: str, returncode: Optional[int]) -> str:
+    """Why a process ended, for a report: its log's :func:`first_error`, else how it ended in
+    plain words (never ""): "it ran to its end (exit status 0) with no error in its log" for a
+    program that returned, "it ended (killed by SIGKILL) with no error in its log" otherwise."""
+    found = first_error(text)
+    if found:
+        return found
+    if returncode == 0:
+        return "it ran to its end (exit status 0) with no error in its log: a node must keep running (rospy.spin())"
+    return "it ended (%s) with no error in its log" % describe_exit(returncode)
 
 
 # --------------------------------------------------------------------------------------------

@@ -31,12 +31,19 @@ names a cause only when it explains more than half of its failing cases, and w-f
 the request's layout is ``ordered`` (an array: the order of the numbers is a convention), never
 for a node that reads fields by name.
 
+Every failing category has a cause: when no usual mistake explains its cases,
+:func:`describe_failures` says what the answers are, as a change of the right ones (NaN at the
+identity, the conjugate, (w, x, y, z) order, one answer for every input, the right angle about
+a wrong axis, no answer within the timeout, ...), or else gives an example in numbers.
+
 :func:`classify_service` tells which Q4 service an advertised service is from what its request
 and response map onto.
 """
 from __future__ import annotations
 
+import itertools
 import math
+import re
 from dataclasses import dataclass
 from typing import Dict, List, Optional, Sequence, Tuple
 
@@ -54,6 +61,7 @@ __all__ = [
     "RotationCase", "quaternion_cases", "matrix_cases", "Verdict",
     "judge_zyx", "judge_rotvec", "judge_quat", "judge_tiny",
     "causes_zyx", "causes_rotvec", "causes_quat", "diagnose_zyx", "diagnose_rotvec",
+    "describe_failures", "case_features", "SERVICE_ERROR_WORDS", "HANGS",
     "grade_rotation_service", "classify_service",
 ]
 
@@ -550,6 +558,253 @@ def causes_quat(R, answer, error_text: str = "", tiny: bool = False, ordered: bo
     return out
 
 
+# --------------------------------------------------------------------------------------------
+# what the answers are, when no usual mistake explains them
+# --------------------------------------------------------------------------------------------
+#: The words of a description of service errors (the ROS side puts the handler's traceback in
+#: its place when it has one).
+SERVICE_ERROR_WORDS = "the service answers with an error"
+HANGS = "the service hangs"
+_PAIR_WHY = "q and -q give different answers"
+_COMPONENTS = {"quat2zyx": ("x", "y", "z"), "quat2rodrigues": ("x", "y", "z"), "rotmat2quat": ("x", "y", "z", "w")}
+_NO_ANSWER = re.compile(r"no answer within ([0-9.eE+-]+) s")
+
+
+def _input_quat(service, value):
+    """The unit quaternion (x, y, z, w), w >= 0, of a case's input (a quaternion or 9 numbers)."""
+    if service == "rotmat2quat":
+        q = np.asarray(rotations.matrix_to_quat(np.reshape(value, (3, 3))), dtype=float)
+    else:
+        q = np.asarray(value, dtype=float)
+        q = q / float(np.linalg.norm(q))
+    return q if q[3] >= 0 else -q
+
+
+def _expected_answer(service, value):
+    """The canonical right answer of a case (Z-Y-X angles, rotation vector, or (x, y, z, w) with
+    w >= 0) [rad]."""
+    if service == "quat2zyx":
+        return np.asarray(rotations.quat_to_zyx(value), dtype=float)
+    if service == "quat2rodrigues":
+        return np.asarray(rotations.quat_to_rotvec(value), dtype=float)
+    return _input_quat(service, value)
+
+
+def _answer_quat(service, a) -> Optional[np.ndarray]:
+    """The rotation an answer stands for, as a unit quaternion with w >= 0 (None when it stands
+    for none: a zero quaternion)."""
+    try:
+        if service == "quat2zyx":
+            q = np.asarray(rotations.zyx_to_quat(a), dtype=float)
+        elif service == "quat2rodrigues":
+            q = np.asarray(rotations.rotvec_to_quat(a), dtype=float)
+        else:
+            n = float(np.linalg.norm(a))
+            if n == 0.0:
+                return None
+            q = np.asarray(a, dtype=float) / n
+    except ValueError:
+        return None
+    return q if q[3] >= 0 else -q
+
+
+def _angle_axis(q):
+    """(theta in [0, pi], unit axis or None at theta = 0) of a unit quaternion with w >= 0."""
+    s = float(np.linalg.norm(q[:3]))
+    theta = 2.0 * math.atan2(s, float(q[3]))
+    return theta, (q[:3] / s if s > 0.0 else None)
+
+
+def _where_not_finite(service, value, word) -> str:
+    """Where a non-finite answer was given, and why a formula is 0/0 there."""
+    theta, _ = _angle_axis(_input_quat(service, value))
+    if theta == 0.0:
+        return "%s at the identity, where the axis is 0/0" % word
+    if theta < 1e-6:
+        return "%s for rotations of %s rad, where the axis is 0/0 in floating point" % (word, "%.1g" % theta)
+    if theta > _PI - 1e-6:
+        return ("%s at half turns (theta = pi), where sin(theta) = 0 and the axis cannot come from the "
+                "skew part of the matrix" % word)
+    if service == "quat2zyx" and abs(rotations.quat_to_zyx(value)[1]) > _PI / 2 - 1e-6:
+        return "%s at gimbal lock (pitch +-90 deg), where cos(pitch) = 0" % word
+    return "%s for ordinary rotations (e.g. the input %s)" % (word, format_numbers(value))
+
+
+def _signed_permutations(n):
+    """Every (order, signs) of n components but the identity, fewest changes first:
+    (orders (P, n) int, signs (P, n))."""
+    out = []
+    for perm in itertools.permutations(range(n)):
+        for signs in itertools.product((1.0, -1.0), repeat=n):
+            if perm == tuple(range(n)) and all(s > 0 for s in signs):
+                continue
+            moved = sum(p != k for k, p in enumerate(perm)) + sum(s < 0 for s in signs)
+            out.append((moved, perm, signs))
+    out.sort(key=lambda t: t[0])
+    return np.array([p for _, p, _ in out], dtype=int), np.array([s for _, _, s in out])
+
+
+_PERMS = {3: _signed_permutations(3), 4: _signed_permutations(4)}
+
+
+def _permutation_words(service, perm, signs) -> str:
+    names = _COMPONENTS[service]
+    if service == "rotmat2quat" and signs[-1] < 0:
+        signs = -np.asarray(signs)          # q and -q: one quaternion, named with w's sign kept
+    shown = "(%s)" % ", ".join(("-" if s < 0 else "") + names[p] for p, s in zip(perm, signs))
+    right = "(%s)" % ", ".join(names)
+    if service == "rotmat2quat" and perm == (0, 1, 2, 3) and list(signs) == [-1, -1, -1, 1]:
+        return "the conjugate %s: the inverse rotation, the matrix transposed" % shown
+    if service == "quat2rodrigues" and perm == (0, 1, 2) and all(s < 0 for s in signs):
+        return "the right vector negated %s: the inverse rotation, the matrix transposed" % shown
+    if all(s > 0 for s in signs):
+        if service == "rotmat2quat" and perm == (3, 0, 1, 2):
+            return "the right quaternion in (w, x, y, z) order, where (x, y, z, w) is asked"
+        return "the right numbers in the order %s, where %s is asked" % (shown, right)
+    if perm == tuple(range(len(names))):
+        flipped = [names[k] for k, s in enumerate(signs) if s < 0]
+        return "the right numbers with the wrong sign of %s: %s" % (" and ".join(flipped), shown)
+    return "the right numbers rearranged and negated: %s, where %s is asked" % (shown, right)
+
+
+def _case_features(service, value, answer, why="") -> List[str]:
+    """What one wrong answer is, as changes of the right one, most specific first ([] when it is
+    none of them).  answer: the numbers returned (finite or not)."""
+    a = np.asarray(answer, dtype=float)
+    if not np.isfinite(a).all():
+        return [_where_not_finite(service, value, "NaN" if np.isnan(a).any() else "inf")]
+    if why.startswith(_PAIR_WHY):
+        return ["q and -q (one rotation) get different answers"]
+    e = _expected_answer(service, value)
+    tiny = float(np.max(np.abs(e))) < 1e-6
+    out = []
+    refs = (e, -e) if service == "rotmat2quat" else (e,)
+    orders, signs = _PERMS[len(e)]
+    scale = max(1.0, float(np.max(np.abs(e)))) * 1e-6 if not tiny else 1e-3 * float(np.max(np.abs(e)))
+    hit = np.zeros(len(orders), dtype=bool)
+    for ref in refs:
+        hit |= np.max(np.abs(ref[orders] * signs - a), axis=1) <= scale
+    out += [_permutation_words(service, tuple(orders[k].tolist()), signs[k]) for k in np.nonzero(hit)[0]]
+    for ref in refs:
+        size = float(np.dot(ref, ref))
+        if size > 0.0:
+            k = float(np.dot(a, ref)) / size
+            if k > 0 and abs(k - 1.0) > 1e-6 and _close(a, k * ref, tiny):
+                out.append("the right %s times %s" % ("quaternion" if service == "rotmat2quat" else "numbers",
+                                                    "%.3g" % k))
+                break
+    qa = _answer_quat(service, a)
+    if qa is not None and not tiny:
+        qe = _input_quat(service, value)
+        ta, ua = _angle_axis(qa)
+        te, ue = _angle_axis(qe)
+        if ua is not None and ue is not None and te > 1e-6:
+            same_angle = abs(ta - te) <= 1e-6
+            same_line = float(np.linalg.norm(np.cross(ua, ue))) <= 1e-6
+            if same_angle and not same_line:
+                out.append("the right angle but the wrong axis")
+            elif same_line and not same_angle:
+                out.append("the right axis but the wrong angle")
+    return out
+
+
+def _no_answer_words(text: str, timeout_text: str = "") -> str:
+    """What an answer that is not numbers says: a hang (with its timeout: from the text, or
+    ``timeout_text``, the service's first "no answer within T s"), an error, a failed call."""
+    m = _NO_ANSWER.search(text) or _NO_ANSWER.search(timeout_text)
+    if m and (text.startswith(("no answer", "not asked"))):
+        return "no answer within %s s: %s" % (m.group(1), HANGS)
+    if text.startswith("not asked"):
+        return "no answer to the calls before: %s" % HANGS
+    if text.startswith("service error"):
+        return "%s: %s" % (SERVICE_ERROR_WORDS, text.split(":", 1)[1].strip() or text)
+    return text
+
+
+def case_features(service: str, failing: Sequence[Tuple[Sequence[float], object, str]],
+                  constants: Sequence[str] = (), timeout_text: str = "") -> List[List[str]]:
+    """For each failing case (input, answer, why), what its answer is (see
+    :func:`describe_failures`), most specific first."""
+    out = []
+    for value, answer, why in failing:
+        if isinstance(answer, str):
+            out.append([_no_answer_words(answer, timeout_text)])
+            continue
+        words = []
+        shown = format_numbers(answer)
+        if shown in constants:
+            words.append("every answer is the same: %s, whatever the input" % shown)
+        out.append(words + _case_features(service, value, answer, why))
+    return out
+
+
+def describe_failures(service: str, failing: Sequence[Tuple[Sequence[float], object, str]],
+                      constants: Sequence[str] = (), timeout_text: str = "",
+                      ranking: Optional[Dict[str, int]] = None,
+                      features: Optional[List[List[str]]] = None) -> Tuple[str, List[str]]:
+    """What the wrong answers of one category are, when no usual mistake explains them:
+    (the category's words, one note per case).
+
+    service: one of Q4_SERVICES; failing: (input as the node received it, answer, why it is
+    wrong) per failing case, the answer numbers or the str saying why there is none ("no answer
+    within 2 s", "service error: ..."); constants: answers (as :func:`format_numbers` writes
+    them) the service gives to several different inputs; timeout_text: the service's first
+    "no answer within T s" (for the cases not asked after it); ranking: {words: how many of the
+    service's failing cases they fit}, which decides between words that fit as many cases of
+    the category; features: :func:`case_features` of ``failing`` when known.
+
+    The answers are compared with the right ones for what change of them they are: not finite
+    (and where: at the identity, at half turns, at gimbal lock, ...), the right numbers in
+    another order or with signs changed (the conjugate, (w, x, y, z) order, ...), scaled, one
+    answer whatever the input, the right angle about a wrong axis, the right axis with a wrong
+    angle; no answer (a hang, with its timeout; an error, with its text).  The words name the
+    change most cases share, with how many cases it explains when not all; when no change fits
+    more than half, an example: the input, the answer and the right one, in numbers.  Never "".
+    """
+    found = features if features is not None else case_features(service, failing, constants, timeout_text)
+    notes = [f[0] if f else "" for f in found]
+    own = [k for k, (_, _, why) in enumerate(failing) if not why.startswith(_PAIR_WHY)]
+    if own and len(own) < len(failing):     # cases failing only for their partner's answer
+        words, _ = describe_failures(service, [failing[k] for k in own], constants, timeout_text, ranking,
+                                     [found[k] for k in own])
+        return words + "; so q and -q get different answers", notes
+    n = len(failing)
+    counts: Dict[str, int] = {}
+    for f in found:
+        for w in dict.fromkeys(f):
+            counts[w] = counts.get(w, 0) + 1
+    hang = [w for w in counts if HANGS in w or w.startswith(SERVICE_ERROR_WORDS)]
+    rest = ""
+    if counts and 2 * max(counts.values()) > n:
+        top = max(counts.values())
+        rank = ranking or {}
+        best = min((w for w in counts if counts[w] == top), key=lambda w: -rank.get(w, 0))
+        text = best if top == n else "%s (%d of %d wrong cases)" % (best, top, n)
+        rest = "; ".join(w for w in hang if w != best)
+        return (text + ("; " + rest if rest else "")), notes
+    numeric = [(v, a) for v, a, _ in failing if not isinstance(a, str)]
+    if not numeric:
+        return "; ".join(hang) or notes[0], notes
+    value, answer = numeric[0]
+    text = ("answers that are no simple change of the right ones (order, signs, scale, the inverse, one "
+            "answer for all): for %s the answer is %s, the right one %s"
+            % (format_numbers(value), format_numbers(answer), format_numbers(_expected_answer(service, value))))
+    if hang:
+        text += "; " + "; ".join(hang)
+    return text, notes
+
+
+def _repeated_answers(failing: Sequence[Tuple[Sequence[float], object, str]]) -> List[str]:
+    """The answers (as format_numbers writes them) given to at least three different inputs
+    among a service's failing cases."""
+    seen: Dict[str, set] = {}
+    for value, answer, _ in failing:
+        if isinstance(answer, str) or not np.isfinite(np.asarray(answer, dtype=float)).all():
+            continue
+        seen.setdefault(format_numbers(answer), set()).add(format_numbers(value))
+    return [k for k, inputs in seen.items() if len(inputs) >= 3]
+
+
 def diagnose_zyx(q, answer, error_text: str = "", tiny: bool = False, ordered: bool = True) -> str:
     """The most specific usual mistake a wrong quat2zyx answer equals, or "" (see causes_zyx)."""
     found = causes_zyx(q, answer, error_text, tiny, ordered)
@@ -615,7 +870,8 @@ def grade_rotation_service(service: str, part: str, cases: Sequence[RotationCase
     case is right but imprecise or has advice (a tiny rotation lost), else PASS.  The diagnosis
     (the "likely cause") is named only when one cause explains more than half of the
     category's failing cases (see :func:`causes_zyx`); for an ADVICE category, the advice most
-    of its advised cases share.
+    of its advised cases share.  A category with failing cases that no cause explains gets the
+    words of :func:`describe_failures` instead: every failing category has a diagnosis.
     """
     judge, causes = _judge_and_causes(service)
     slack = response_layout.range_slack if response_layout is not None else RANGE_SLACK
@@ -629,6 +885,7 @@ def grade_rotation_service(service: str, part: str, cases: Sequence[RotationCase
               for c in cases]
     pair_tol = max(1e-6, 4.0 * slack)
     checks = []
+    wrong: Dict[str, list] = {}          # category -> (input, answer, why) of its failing cases
     service_wide: List[Tuple[str, List[str]]] = []
     order = [c for c in ROTATION_CATEGORIES if any(k.category == c for k in cases)]
     labels = {k.label: i for i, k in enumerate(cases)}
@@ -640,6 +897,7 @@ def grade_rotation_service(service: str, part: str, cases: Sequence[RotationCase
         imprecise = []
         advised: List[List[str]] = []
         failed_w = []
+        raw = []
         worst = 0.0
         for i in idx:
             case, answer, value = cases[i], answers[i], values[i]
@@ -650,6 +908,7 @@ def grade_rotation_service(service: str, part: str, cases: Sequence[RotationCase
                 note = found[0] if found else ""
                 failures.append(Failure(case.label, given, answer, format_numbers(expected), "no answer", note))
                 explained.append(found)
+                raw.append((value, answer, "no answer"))
                 if cat not in ADVICE_CATEGORIES:
                     service_wide.append((cat, found))
                 failed_w.append(value[3] if width == 3 else 0.0)
@@ -665,12 +924,13 @@ def grade_rotation_service(service: str, part: str, cases: Sequence[RotationCase
                     half = (service == "quat2rodrigues"
                             and abs(float(np.linalg.norm(answer)) - _PI) < 1e-9 + 2.0 * slack)
                     if diff > pair_tol and angle < _PI / 2 - 1e-6 and not half:
-                        v = Verdict(False, diff, v.expected, "q and -q give different answers (by %.3g)" % diff)
+                        v = Verdict(False, diff, v.expected, "%s (by %.3g)" % (_PAIR_WHY, diff))
             if not v.ok:
                 found = causes(value, answer, tiny=tiny, ordered=ordered, slack=slack)
                 failures.append(Failure(case.label, given, format_numbers(answer), format_numbers(v.expected),
                                         v.why, found[0] if found else ""))
                 explained.append(found)
+                raw.append((value, answer, v.why))
                 failed_w.append(value[3] if width == 3 else 0.0)
                 if cat not in ADVICE_CATEGORIES:
                     service_wide.append((cat, found if ordered else
@@ -711,8 +971,40 @@ def grade_rotation_service(service: str, part: str, cases: Sequence[RotationCase
             status = PASS
             summary = "%d %s right (worst error %.2g)" % (n, _cases(n), worst)
         checks.append(Check(part, cat, status, summary, failures, diagnosis, cases=n))
+        wrong[cat] = raw
     _service_cause(checks, service_wide, ordered)
+    _describe_rest(service, checks, wrong, cases, values)
     return checks
+
+
+def _describe_rest(service: str, checks: List[Check], wrong: Dict[str, list], cases, values):
+    """Every check with failing cases and no named cause gets :func:`describe_failures`' words
+    (and its cases' notes), with "only inputs with w < 0 fail" when that is so across the
+    service (quaternion inputs)."""
+    every = [f for cat in wrong for f in wrong[cat]]
+    constants = _repeated_answers(every)
+    only_w_negative = ""
+    if service != "rotmat2quat" and every:
+        failing_w = [float(v[3]) for v, _, why in every if not why.startswith(_PAIR_WHY)]
+        if all(w < 0 for w in failing_w) and any(float(v[3]) > 0 for v in values):
+            only_w_negative = "; only inputs with w < 0 fail"
+    timeouts = [a for _, a, _ in every if isinstance(a, str) and _NO_ANSWER.search(a)]
+    timeout_text = timeouts[0] if timeouts else ""
+    features = {cat: case_features(service, raw, constants, timeout_text) for cat, raw in wrong.items()}
+    ranking: Dict[str, int] = {}
+    for cat in features:
+        for f in features[cat]:
+            for w in dict.fromkeys(f):
+                ranking[w] = ranking.get(w, 0) + 1
+    for check in checks:
+        raw = wrong.get(check.name) or []
+        if check.diagnosis or not check.failures or not raw:
+            continue
+        words, notes = describe_failures(service, raw, constants, timeout_text, ranking, features[check.name])
+        check.diagnosis = words + only_w_negative
+        for f, note in zip(check.failures, notes):
+            if not f.note:
+                f.note = note
 
 
 def _service_cause(checks: List[Check], failing: List[Tuple[str, List[str]]], ordered: bool):

@@ -424,3 +424,14 @@ def test_module_imports_only_the_standard_library():
         elif isinstance(node, ast.ImportFrom):
             imported.add((node.module or "").split(".")[0])
     assert imported <= {"__future__", "ast", "os", "re", "signal", "dataclasses", "typing"}, imported
+
+
+def test_ending_cause_is_never_empty():
+    """A process that ends gets its log's first error, else how it ended in words."""
+    text = 'Traceback (most recent call last):\n  File "/ws/src/cw1q4/src/n.py", line 3, in <module>\n' \
+           '    import nothing_here\nModuleNotFoundError: No module named \'nothing_here\'\n'
+    assert logs.ending_cause(text, 1) == logs.first_error(text) != ""
+    assert logs.ending_cause("", 0) == ("it ran to its end (exit status 0) with no error in its log: "
+                                        "a node must keep running (rospy.spin())")
+    assert logs.ending_cause("hello\n", 2) == "it ended (exit status 2) with no error in its log"
+    assert logs.ending_cause("", -9) == "it ended (killed by SIGKILL) with no error in its log"

@@ -515,3 +515,147 @@ def test_classify_service(name, srv_type, req, res, kind):
 ])
 def test_classify_unrelated_or_ambiguous_services(name, srv_type, req, res):
     assert ck.classify_service(name, srv_type, req, res) is None
+
+
+# ------------------------------------------------------------------------------------------
+# every failing category has a cause: what the answers are, when no usual mistake fits
+# ------------------------------------------------------------------------------------------
+MATRIX_CASES = ck.matrix_cases()
+
+
+def scipy_quat(R):
+    return Rotation.from_matrix(np.reshape(R, (3, 3))).as_quat()
+
+
+def grade_matrix(fn, response=QUAT_OUT):
+    ans = [tuple(float(v) for v in fn(c.value)) for c in MATRIX_CASES]
+    return {c.name: c for c in ck.grade_rotation_service("rotmat2quat", "Q4", MATRIX_CASES, ans, ROWS, response)}
+
+
+def test_a_right_service_gets_no_cause():
+    for checks in (grade("quat2zyx", rotations.quat_to_zyx, BY_NAME, OUT64), grade("quat2rodrigues", scipy_rotvec),
+                   grade_matrix(scipy_quat)):
+        assert {c.status for c in checks.values()} == {ck.PASS}
+        assert [c.diagnosis for c in checks.values()] == [""] * len(checks)
+
+
+def test_nan_at_the_identity_and_wrong_elsewhere_both_named():
+    """rotmat2quat by angle and axis (the axis from the skew part over 2 sin(theta): 0/0 at the
+    identity), returned (w, x, y, z) into fields read by name: no usual mistake fits."""
+    def axis_angle_w_first(R):
+        rot = Rotation.from_matrix(np.reshape(R, (3, 3)))
+        if rot.magnitude() == 0.0:
+            return (float("nan"),) * 3 + (1.0,)
+        return tuple(np.roll(rot.as_quat(), 1))
+    checks = grade_matrix(axis_angle_w_first)
+    assert checks[ck.IDENTITY].status == ck.FAIL
+    assert checks[ck.IDENTITY].diagnosis == "NaN at the identity, where the axis is 0/0"
+    assert checks[ck.IDENTITY].failures[0].note == checks[ck.IDENTITY].diagnosis
+    for cat in (ck.RANDOM, ck.HALF_TURN, ck.TINY):
+        assert checks[cat].status == ck.FAIL
+        assert checks[cat].diagnosis == "the right quaternion in (w, x, y, z) order, where (x, y, z, w) is asked", cat
+
+
+def test_known_causes_keep_winning_where_they_fit():
+    conjugate = grade_matrix(lambda R: scipy_quat(R) * (-1, -1, -1, 1))
+    assert conjugate[ck.RANDOM].diagnosis == ck.q4.QUAT_INVERSE
+    # the describer alone says the same in its own words
+    failing = [(c.value, tuple(scipy_quat(c.value) * (-1, -1, -1, 1)), "") for c in MATRIX_CASES
+               if c.category == ck.RANDOM]
+    words, notes = ck.describe_failures("rotmat2quat", failing)
+    assert words == "the conjugate (-x, -y, -z, w): the inverse rotation, the matrix transposed"
+    assert notes == [words] * len(failing)
+    w_first = grade_matrix(lambda R: np.roll(scipy_quat(R), 1), ck.map_layout([("q", "float64[4]")], "quaternion"))
+    assert w_first[ck.RANDOM].diagnosis == ck.q4.QUAT_W_FIRST
+    assert grade("quat2rodrigues", gibbs_rotvec, BY_NAME, OUT64)[ck.RANDOM].diagnosis == ck.q4.GIBBS
+
+
+def test_one_answer_whatever_the_input():
+    checks = grade_matrix(lambda R: (0.0, 0.0, 0.0, 1.0))
+    assert checks[ck.IDENTITY].status == ck.PASS                  # right there
+    for cat in (ck.RANDOM, ck.HALF_TURN):
+        assert checks[cat].diagnosis == "every answer is the same: (0, 0, 0, 1), whatever the input"
+
+
+def test_signs_order_and_scale_described():
+    flipped = grade("quat2zyx", lambda q: np.array(scipy_zyx(q)) * (1, -1, 1), BY_NAME, OUT64)
+    assert flipped[ck.RANDOM].diagnosis == "the right numbers with the wrong sign of y: (x, -y, z)"
+    swapped = grade("quat2rodrigues", lambda q: np.array(scipy_rotvec(q))[[1, 0, 2]], BY_NAME, OUT64)
+    assert swapped[ck.RANDOM].diagnosis == "the right numbers in the order (y, x, z), where (x, y, z) is asked"
+    scaled = grade("quat2rodrigues", lambda q: np.array(scipy_rotvec(q)) * 0.3, BY_NAME, OUT64)
+    assert scaled[ck.RANDOM].diagnosis == "the right numbers times 0.3"
+
+
+def test_right_angle_wrong_axis_and_right_axis_wrong_angle():
+    turn = Rotation.from_rotvec([0.4, -0.2, 0.9])                 # a fixed turn of the axis
+
+    def turned_axis(q):
+        return tuple(turn.apply(scipy_rotvec(q)))
+
+    def wrong_angle(q):
+        v = np.array(scipy_rotvec(q))
+        theta = np.linalg.norm(v)
+        return tuple(v / theta * (theta * 0.5 + 0.4)) if theta else (0.0, 0.0, 0.0)
+    assert grade("quat2rodrigues", turned_axis, BY_NAME, OUT64)[ck.RANDOM].diagnosis == \
+        "the right angle but the wrong axis"
+    assert grade("quat2rodrigues", wrong_angle, BY_NAME, OUT64)[ck.RANDOM].diagnosis == \
+        "the right axis but the wrong angle"
+
+
+def test_only_inputs_with_w_negative_fail_is_said():
+    def wrong_for_w_negative(q):
+        a = np.array(scipy_zyx(q))
+        return a * (1, -1, 1) if q[3] < 0 else a
+    checks = grade("quat2zyx", wrong_for_w_negative, BY_NAME, OUT64)
+    assert failing(checks) == {ck.NEGATIVE_W, ck.SIGN}
+    assert checks[ck.NEGATIVE_W].diagnosis == ("the right numbers with the wrong sign of y: (x, -y, z); "
+                                               "only inputs with w < 0 fail")
+    assert checks[ck.SIGN].diagnosis == ("the right numbers with the wrong sign of y: (x, -y, z); so q and -q "
+                                         "get different answers; only inputs with w < 0 fail")
+
+
+def test_no_answer_named_with_its_timeout_and_errors_with_their_text():
+    hang = ["no answer within 2 s"] * 3 + ["not asked: 3 calls in a row got no answer"] * (len(CASES) - 3)
+    checks = ck.grade_rotation_service("quat2zyx", "Q4", CASES, hang)
+    assert {c.diagnosis for c in checks} == {"no answer within 2 s: the service hangs"}
+    checks = ck.grade_rotation_service("quat2zyx", "Q4", CASES, ["no answer within 0.5 s"] * len(CASES))
+    assert {c.diagnosis for c in checks} == {"no answer within 0.5 s: the service hangs"}
+    errors = ["service error: service cannot process request: handler returned None"] * len(CASES)
+    checks = ck.grade_rotation_service("quat2rodrigues", "Q4", CASES, errors)
+    assert {c.diagnosis for c in checks} == {ck.SERVICE_ERROR_WORDS + ": service cannot process request: "
+                                             "handler returned None"}
+
+
+def test_answers_no_change_explains_get_an_example_in_numbers():
+    rng = np.random.default_rng(3)
+    ans = [tuple(rng.uniform(-1.0, 1.0, 3)) for _ in CASES]
+    checks = {c.name: c for c in ck.grade_rotation_service("quat2rodrigues", "Q4", CASES, ans, BY_NAME, OUT64)}
+    first = [i for i, c in enumerate(CASES) if c.category == ck.RANDOM][0]
+    expected = ck.format_numbers(scipy_rotvec(CASES[first].value))
+    assert checks[ck.RANDOM].diagnosis == (
+        "answers that are no simple change of the right ones (order, signs, scale, the inverse, one answer for "
+        "all): for %s the answer is %s, the right one %s" % (ck.format_numbers(CASES[first].value),
+                                                             ck.format_numbers(ans[first]), expected))
+
+
+def test_nan_at_half_turns_named():
+    def nan_at_half_turns(R):
+        rot = Rotation.from_matrix(np.reshape(R, (3, 3)))
+        return (float("nan"),) * 4 if rot.magnitude() > PI - 1e-8 else rot.as_quat()
+    checks = grade_matrix(nan_at_half_turns)
+    half = checks[ck.HALF_TURN]
+    assert half.status == ck.FAIL and half.diagnosis.startswith("NaN at half turns (theta = pi)")
+    assert "6 of 6" not in half.diagnosis and len(half.failures) == 6     # the pi - 1e-7 cases are right
+
+
+@pytest.mark.parametrize("service, fn", [
+    ("quat2zyx", textbook_zyx), ("quat2zyx", atan_ratio_zyx), ("quat2zyx", asin_over_cos_zyx), ("quat2zyx", xyz_zyx),
+    ("quat2rodrigues", acos_rotvec), ("quat2rodrigues", gibbs_rotvec), ("quat2rodrigues", vector_part_rotvec),
+    ("quat2rodrigues", axis_rotvec), ("quat2zyx", lambda q: (0.1, 0.2, 0.3)),
+    ("quat2rodrigues", lambda q: np.array(scipy_rotvec(q)) ** 2),
+])
+def test_every_failing_category_has_a_cause(service, fn):
+    for request in (BY_NAME, ARRAY):
+        for c in grade(service, fn, request, OUT64).values():
+            if c.failures:
+                assert c.diagnosis, (c.name, c.summary)

@@ -189,6 +189,12 @@ class Proc:
             return self.start_error
         return logs.first_error(self.text())
 
+    def cause(self) -> str:
+        """Why it ended, never "" (:func:`cw1.checking.logs.ending_cause`; why it could not start)."""
+        if self.start_error:
+            return self.start_error
+        return logs.ending_cause(self.text(), self.returncode)
+
     def exit_words(self) -> str:
         return logs.describe_exit(self.returncode) if self.returncode is not None else "still running"
 

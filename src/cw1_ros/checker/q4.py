@@ -31,6 +31,9 @@ SERVICES = (
 TEMPLATE_SERVICES = {"q4_zyx": "/quat2zyx", "q4_rodrigues": "/quat2rodrigues", "q4_rotmat": "/rotmat2quat"}
 #: Unanswered calls in a row after which the rest of a category is not asked.
 MAX_TIMEOUTS = 3
+_ROLE_WORDS = {("quaternion", "zyx"): "quaternion and three angles",
+               ("quaternion", "vector"): "quaternion and rotation vector",
+               ("matrix", "quaternion"): "rotation matrix and quaternion"}
 # Services every node has (rospy and roscpp logger services), never a Q4 service.
 _INFRASTRUCTURE = re.compile(r"/(get_loggers|set_logger_level|tf2_frames)$")
 
@@ -89,14 +92,17 @@ class ServiceFinder:
         if cls is None:
             found.problem = ck.Check(label, "field layout", ck.ERROR,
                                      "cannot load the srv type %s (%s): build the submission's workspace and "
-                                     "source its devel/setup.bash before running the checker" % (srv_type, why))
+                                     "source its devel/setup.bash before running the checker" % (srv_type, why),
+                                     diagnosis="the srv class %s is not built, or its workspace not sourced" % srv_type)
             return found
         found.cls = cls
         try:
             found.request = ck.map_layout(_fields(cls._request_class), req_role, "request of %s" % srv_type)
             found.response = ck.map_layout(_fields(cls._response_class), res_role, "response of %s" % srv_type)
         except ck.LayoutError as exc:
-            found.problem = ck.Check(label, "field layout", ck.FAIL, str(exc))
+            found.problem = ck.Check(label, "field layout", ck.FAIL, str(exc),
+                                     diagnosis="the fields of %s are not the %s this service takes and gives"
+                                     % (srv_type, _ROLE_WORDS[req_role, res_role]))
         return found
 
     def _classify(self, name, srv_type, node):
@@ -203,7 +209,8 @@ def grade_service(found: FoundService, seed: int, timeout: float, handler_errors
     """The checks of one found service: ``service`` (advice when not at the template's name),
     ``field layout`` and one check per category.  handler_errors: a callable giving the
     service node's handler tracebacks (:func:`cw1.checking.logs.callback_errors`), used as the
-    cause of failures that carry a service error and no other named cause."""
+    cause of failures that carry a service error and no other named cause (in place of the
+    error's text, :data:`cw1.checking.SERVICE_ERROR_WORDS`)."""
     label = "%s %s" % (ck.PART_LABELS[found.key], found.name)
     template = TEMPLATE_SERVICES[found.key]
     where = "%s (%s), served by %s" % (found.name, found.srv_type, found.node or "?")
@@ -223,7 +230,8 @@ def grade_service(found: FoundService, seed: int, timeout: float, handler_errors
                                        request_layout=found.request, response_layout=found.response)
     errors = None
     for c in graded:
-        if c.status == ck.FAIL and not c.diagnosis and any("service error" in f.answer for f in c.failures):
+        generic = not c.diagnosis or c.diagnosis.startswith(ck.SERVICE_ERROR_WORDS)
+        if c.status == ck.FAIL and generic and any("service error" in f.answer for f in c.failures):
             if errors is None:
                 errors = handler_errors() if handler_errors else None
             if errors is not None:

@@ -165,7 +165,7 @@ class Session:
         if p is None:
             return ""
         if p.exited_early:
-            return "%s (%s)" % (p.first_error() or "no error in its log", p.exit_words())
+            return p.cause() if not p.first_error() else "%s (%s)" % (p.first_error(), p.exit_words())
         errors = logs.callback_errors(p.text())
         return _callback_text(errors)
 
@@ -252,7 +252,9 @@ class Session:
         if self.arm_error and any(fs.question == "5d" for fs in self.sets):
             for fs in [s for s in self.sets if s.question == "5d"]:
                 self.results["q5d"] = ck.PartResult("q5d", "q5d" in self.expected, list(fs.frames),
-                                                    [ck.Check(fs.label(), "reference", ck.ERROR, self.arm_error)])
+                                                    [ck.Check(fs.label(), "reference", ck.ERROR, self.arm_error,
+                                                              diagnosis="the checker's reference URDF could not be "
+                                                              "read (not the submission's fault)")])
             self.sets = [s for s in self.sets if s.question != "5d"]
             if not self.sets:
                 return
@@ -306,7 +308,8 @@ class Session:
         if missing:
             checks.append(ck.Check(label, "frames for every reading", ck.FAIL,
                                    "%d of %d readings got no frames (first: %s)" % (len(missing), len(fs.obs), missing[0]),
-                                   diagnosis=self.node_error(fs.publisher)))
+                                   diagnosis=self.node_error(fs.publisher) or
+                                   "the node sent no frames for these readings within %g s of each" % self.opts.timeout))
         return checks + graded[1:]
 
     def _process_row(self, fs):
@@ -316,7 +319,8 @@ class Session:
             return ck.Check(label, "process", ck.PASS, "%s still running at the end of the check" % fs.publisher)
         text = self.node_error(fs.publisher)
         what = p.command.text if p is not None else fs.publisher
-        return ck.Check(label, "process", ck.FAIL, "%s ended while it was being checked" % what, diagnosis=text)
+        return ck.Check(label, "process", ck.FAIL, "%s ended while it was being checked" % what,
+                        diagnosis=text or "%s is gone: it ended or left the master" % fs.publisher)
 
     # --- the end -----------------------------------------------------------------------------
     def missing_parts(self):
@@ -337,7 +341,8 @@ class Session:
                 detail += "; services seen: %s" % (", ".join(seen) or "none")
                 if unload:
                     detail += "; srv types that could not be loaded: %s" % unload
-                checks.append(ck.Check(label, "service", ck.FAIL, detail))
+                checks.append(ck.Check(label, "service", ck.FAIL, detail,
+                                       diagnosis=_no_service_cause(dead, procs, unload, seen, self.opts.wait)))
             else:
                 seen = self.rec.frames_of() if self.rec is not None else {}
                 frames = sorted("%s (from %s)" % (f, pub) for pub, fr in seen.items() for f in fr)[:20]
@@ -351,13 +356,19 @@ class Session:
                 for p in procs:
                     if not p.exited_early:
                         cause = _callback_text(logs.callback_errors(p.text()))
+                if not cause and procs and len(dead) == len(procs):
+                    cause = dead[-1].cause()            # the process row's words, one cause
+                elif not cause:
+                    cause = ("no node published five frames <prefix>1..5 under %s in answer to the joint states"
+                             % self.opts.base_frame) + (" (the frames seen are not such a set)" if frames else "")
                 checks.append(ck.Check(label, "frames found", ck.FAIL, detail, diagnosis=cause))
             for p in dead:
                 checks.append(ck.Check(label, "process", ck.FAIL,
                                        "%s ended (%s) before its part was found" % (p.command.text, p.exit_words()),
-                                       diagnosis=p.first_error()))
+                                       diagnosis=p.cause()))
             self.results[key] = ck.PartResult(key, True, [], checks,
-                                              why_missing="; ".join([c.diagnosis or c.summary for c in checks]))
+                                              why_missing="; ".join(dict.fromkeys(c.diagnosis or c.summary
+                                                                                  for c in checks)))
 
     def shutdown(self):
         """This node's rospy shutdown (it unregisters from the master) beside the processes' stop."""
@@ -375,6 +386,19 @@ class Session:
         self.procs.stop()
         if thread is not None:
             thread.join(2.0)
+
+
+def _no_service_cause(dead, procs, unloadable: str, seen, wait) -> str:
+    """The plainest true reason no service answers a Q4 part: its node ended (and why), a srv
+    class that cannot be loaded, no service at all, or none of those seen fits."""
+    if procs and len(dead) == len(procs):
+        return dead[-1].cause()             # the process row's words, one cause
+    if unloadable:
+        return ("the srv classes of %s could not be loaded: build the submission's workspace and source its "
+                "devel/setup.bash" % unloadable)
+    if not seen:
+        return "no service was advertised within %g s" % wait
+    return "none of the services advertised has the name looked at or a request and response of this service"
 
 
 def _callback_text(errors) -> str:
