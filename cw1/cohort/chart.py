@@ -1,18 +1,34 @@
 """``OUT/summary.png``: the marks' histogram, the pass rate of each check and the most common
-causes, in one picture (matplotlib with its Agg backend: no display needed; no ROS)."""
+causes of failures, in one picture (matplotlib with its Agg backend: no display needed; no ROS).
+
+Each check's bar is split into passed (green), advice (blue: no failure, never painted as one)
+and failed or errored (red), in per cent of the students whose result has the check.  The causes
+are those of failed checks and failed builds only.  Labels are whole: long ones are wrapped onto
+more lines, never cut off, and each row is as tall as its label needs.
+"""
 from __future__ import annotations
 
 import textwrap
+from typing import List
 
 from .rubric import format_marks
 from .summary import Summary
 
-__all__ = ["write_chart"]
+__all__ = ["write_chart", "wrap_label", "PASSED_COLOUR", "ADVICE_COLOUR", "FAILED_COLOUR"]
+
+PASSED_COLOUR, ADVICE_COLOUR, FAILED_COLOUR = "#55a868", "#4c72b0", "#c44e52"
+_LINE_INCH = 0.13          # the height of one label line of 6.5 points, with its spacing
 
 
-def _short(text: str, width: int = 60) -> str:
-    text = " ".join(str(text).split())
-    return text if len(text) <= width else text[:width - 3] + "..."
+def wrap_label(text: str, width: int) -> List[str]:
+    """The lines of a label: whitespace runs made one space, wrapped at width characters (a word
+    longer than width is broken, never dropped); [''] for an empty label."""
+    return textwrap.wrap(" ".join(str(text).split()), width, break_long_words=True,
+                         break_on_hyphens=False) or [""]
+
+
+def _rows_height(labels: List[List[str]]) -> float:
+    return sum(max(0.26, _LINE_INCH * len(lines) + 0.08) for lines in labels)
 
 
 def write_chart(summary: Summary, path: str, title: str = "Cohort"):
@@ -23,8 +39,10 @@ def write_chart(summary: Summary, path: str, title: str = "Cohort"):
 
     rates = summary.check_rates
     causes = summary.causes
-    heights = [3.0, max(1.5, 0.26 * len(rates) + 0.8), max(1.2, 0.34 * len(causes) + 0.8)]
-    fig, axes = plt.subplots(3, 1, figsize=(10, sum(heights) + 1.0),
+    rate_labels = [wrap_label("%s: %s" % (p, n), 45) for p, n, _, _ in rates]
+    cause_labels = [wrap_label(c, 70) for c, _ in causes]
+    heights = [3.0, max(1.5, _rows_height(rate_labels) + 1.0), max(1.2, _rows_height(cause_labels) + 0.9)]
+    fig, axes = plt.subplots(3, 1, figsize=(11, sum(heights) + 1.0),
                              gridspec_kw={"height_ratios": heights})
     ax = axes[0]
     lefts = [lo for lo, _, _ in summary.histogram]
@@ -40,28 +58,45 @@ def write_chart(summary: Summary, path: str, title: str = "Cohort"):
 
     ax = axes[1]
     if rates:
-        labels = ["%s: %s" % (p, _short(n, 40)) for p, n, _, _ in rates]
-        values = [100.0 * a / b for _, _, a, b in rates]
-        ys = list(range(len(rates)))[::-1]
-        ax.barh(ys, values, color=["#55a868" if v >= 50 else "#c44e52" for v in values])
+        ys, y = [], 0.0
+        for lines in reversed(rate_labels):
+            step = max(1.0, 0.55 * len(lines))
+            ys.append(y + step / 2)
+            y += step
+        ys = ys[::-1]
+        passed = [100.0 * a / b for _, _, a, b in rates]
+        advice = [100.0 * summary.check_advice.get((p, n), 0) / b for p, n, _, b in rates]
+        failed = [max(0.0, 100.0 - a - v) for a, v in zip(passed, advice)]
+        ax.barh(ys, passed, color=PASSED_COLOUR, label="passed")
+        ax.barh(ys, advice, left=passed, color=ADVICE_COLOUR, label="advice (no failure)")
+        ax.barh(ys, failed, left=[a + v for a, v in zip(passed, advice)], color=FAILED_COLOUR,
+                label="failed or not checked")
         ax.set_yticks(ys)
-        ax.set_yticklabels(labels, fontsize=7)
-        for y, (_, _, a, b) in zip(ys, rates):
-            ax.text(101, y, "%d/%d" % (a, b), va="center", fontsize=6)
+        ax.set_yticklabels(["\n".join(lines) for lines in rate_labels], fontsize=6.5)
+        ax.set_ylim(0, y)
+        for yy, (_, _, a, b) in zip(ys, rates):
+            ax.text(101, yy, "%d/%d" % (a, b), va="center", fontsize=6)
+        ax.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=3, fontsize=7, frameon=False)
     ax.set_xlim(0, 112)
-    ax.set_xlabel("pass rate of each check (%)")
+    ax.set_xlabel("students whose check passed, was advice, failed (%)")
 
     ax = axes[2]
     if causes:
-        ys = list(range(len(causes)))[::-1]
-        ax.barh(ys, [n for _, n in causes], color="#dd8452")
+        ys, y = [], 0.0
+        for lines in reversed(cause_labels):
+            step = max(1.0, 0.55 * len(lines))
+            ys.append(y + step / 2)
+            y += step
+        ys = ys[::-1]
+        ax.barh(ys, [n for _, n in causes], color=FAILED_COLOUR)
         ax.set_yticks(ys)
-        ax.set_yticklabels(["\n".join(textwrap.wrap(_short(c, 110), 60)) for c, _ in causes], fontsize=6)
+        ax.set_yticklabels(["\n".join(lines) for lines in cause_labels], fontsize=6.5)
+        ax.set_ylim(0, y)
         ax.xaxis.get_major_locator().set_params(integer=True)
     else:
-        ax.text(0.5, 0.5, "no named causes", ha="center", va="center", transform=ax.transAxes)
+        ax.text(0.5, 0.5, "no named causes of failures", ha="center", va="center", transform=ax.transAxes)
         ax.set_yticks([])
-    ax.set_xlabel("students with this cause (the most common)")
+    ax.set_xlabel("students with this cause of a failure (the most common)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -2,9 +2,12 @@
 
 :func:`summarise` gives a :class:`Summary`: how many students of each status, the totals and
 their histogram (ten bins over the rubric's total), the pass rate of every check (students whose
-check passed / students whose result has it), and the most common named causes (the ``cause`` of
-failed, errored and advice checks and the builds' first errors, each counted once per student,
-with a trailing ``(file line N)`` dropped so that one mistake on different lines is one cause).
+check passed / students whose result has it; advice, which is no failure, counted apart), the
+most common named causes of failures (the ``cause`` of failed and errored checks and the builds'
+first errors, each counted once per student, with a trailing ``(file line N)`` dropped so that one
+mistake on different lines is one cause) and, apart from them, the most common causes of advice.
+
+:func:`main_cause` is the one cause a gradebook row shows for a part.
 """
 from __future__ import annotations
 
@@ -17,8 +20,9 @@ from typing import Dict, List, Optional, Tuple
 from .results import STATUSES, CheckerResult, StudentRecord
 from .rubric import Rubric
 
-__all__ = ["Summary", "summarise", "normalise_cause"]
+__all__ = ["Summary", "summarise", "normalise_cause", "main_cause"]
 
+_FAILED = ("fail", "error")
 _LOCATION = re.compile(r"\s*\((?:[^()]*\bline \d+|[^()\s]+:\d+)\)\s*$")
 
 
@@ -27,9 +31,34 @@ def normalise_cause(text: str) -> str:
     return _LOCATION.sub("", " ".join(str(text).split()))
 
 
+def main_cause(record: StudentRecord, result: Optional[CheckerResult], part: str) -> str:
+    """The main cause of one part of one student, "" when the part passed: for a checked part the
+    ``cause`` of its first failed or errored check (in the checker's order), or, when no failed
+    check names a cause, that check's name and detail; for a part that was not checked, its
+    state and why (``not built: …``)."""
+    state = record.part_states.get(part, "not checked")
+    entry = result.parts.get(part) if result is not None else None
+    if state != "checked" or not entry:
+        why = record.why_parts.get(part, "")
+        return " ".join(("%s: %s" % (state, why) if why else state).split())
+    failed = [c for c in entry.get("checks") or () if str(c.get("status", "")).lower() in _FAILED]
+    for c in failed:
+        if str(c.get("cause") or "").strip():
+            return " ".join(str(c["cause"]).split())
+    if failed:
+        c = failed[0]
+        return " ".join(("%s: %s" % (c.get("name"), c.get("detail")) if c.get("detail") else str(c.get("name"))).split())
+    return ""
+
+
 @dataclass
 class Summary:
-    """The figures of a cohort (see the module)."""
+    """The figures of a cohort (see the module).
+
+    check_rates: (part, check, students whose check passed, students whose result has it);
+    check_advice: {(part, check): students whose check was advice}; causes: (cause of failures,
+    students), most common first; advice: (cause of advice, students), most common first.
+    """
 
     students: int
     by_status: Dict[str, int]
@@ -39,6 +68,8 @@ class Summary:
     check_rates: List[Tuple[str, str, int, int]]
     causes: List[Tuple[str, int]]
     part_means: Dict[str, float] = field(default_factory=dict)
+    check_advice: Dict[Tuple[str, str], int] = field(default_factory=dict)
+    advice: List[Tuple[str, int]] = field(default_factory=list)
 
     @property
     def mean(self) -> float:
@@ -70,9 +101,9 @@ def summarise(records: List[StudentRecord], results: Dict[str, Optional[CheckerR
     for part in rubric.part_keys:
         for name in rubric.parts.get(part, {}):
             seen[(part, name)] = [0, 0]
-    causes = Counter()
+    causes, advice_causes, advice_counts = Counter(), Counter(), Counter()
     for r in records:
-        mine = set()
+        mine, mine_advice = set(), set()
         result = results.get(r.student)
         if result is not None:
             for part in rubric.part_keys:
@@ -90,12 +121,17 @@ def summarise(records: List[StudentRecord], results: Dict[str, Optional[CheckerR
                     status = str(c.get("status", "")).lower()
                     if status == "pass":
                         row[0] += 1
-                    elif c.get("cause"):
+                    elif status == "advice":
+                        advice_counts[(part, name)] += 1
+                        if c.get("cause"):
+                            mine_advice.add(normalise_cause(c["cause"]))
+                    elif status in _FAILED and c.get("cause"):
                         mine.add(normalise_cause(c["cause"]))
         for item in [r.build.get("stack") or {}] + list((r.build.get("alone") or {}).values()):
             if item and not item.get("ok") and item.get("first_error"):
                 mine.add("build: " + normalise_cause(item["first_error"]))
         causes.update(mine)
+        advice_causes.update(mine_advice)
     order = {k: i for i, k in enumerate(seen)}      # rubric checks first, then as they came
     parts = list(rubric.part_keys)
     rates = sorted(((p, n, v[0], v[1]) for (p, n), v in seen.items() if v[1]),
@@ -105,5 +141,6 @@ def summarise(records: List[StudentRecord], results: Dict[str, Optional[CheckerR
         values = [marks.get(r.student, {}).get(part, 0.0) for r in records]
         part_means[part] = statistics.mean(values) if values else float("nan")
     ordered = sorted(causes.items(), key=lambda kv: (-kv[1], kv[0]))[:top_causes]
+    ordered_advice = sorted(advice_causes.items(), key=lambda kv: (-kv[1], kv[0]))[:top_causes]
     return Summary(len(records), dict(by_status), totals, rubric.total, _histogram(totals, rubric.total),
-                   rates, ordered, part_means)
+                   rates, ordered, part_means, dict(advice_counts), ordered_advice)

@@ -58,14 +58,21 @@ def summary_markdown(summary: Summary, run: dict, picture: str = "summary.png") 
     out += ["", "| part | mean marks |", "|---|---|"]
     for part, mean in summary.part_means.items():
         out.append("| %s | %s |" % (PART_LABELS.get(part, part), _n(mean)))
-    out += ["", "## Pass rate of each check", "", "| part | check | passed | of | rate |", "|---|---|---|---|---|"]
+    out += ["", "## Pass rate of each check", "",
+            "Advice is no failure: it is counted apart (what the rubric gives it is in the rubric).", "",
+            "| part | check | passed | advice | failed | of | rate |", "|---|---|---|---|---|---|---|"]
     for part, name, passed, seen in summary.check_rates:
-        out.append("| %s | %s | %d | %d | %s %% |" % (PART_LABELS.get(part, part), _cell(name), passed, seen,
-                                                      format_marks(100.0 * passed / seen)))
-    out += ["", "## The most common causes", ""]
+        advice = summary.check_advice.get((part, name), 0)
+        out.append("| %s | %s | %d | %d | %d | %d | %s %% |" % (
+            PART_LABELS.get(part, part), _cell(name), passed, advice, seen - passed - advice, seen,
+            format_marks(100.0 * passed / seen)))
+    out += ["", "## The most common causes", "", "Of failed checks and failed builds (advice below).", ""]
     if summary.causes:
         out += ["| cause | students |", "|---|---|"]
         out += ["| %s | %d |" % (_cell(c), n) for c, n in summary.causes]
     else:
         out.append("None named.")
+    if summary.advice:
+        out += ["", "## The most common advice", "", "| advice | students |", "|---|---|"]
+        out += ["| %s | %d |" % (_cell(c), n) for c, n in summary.advice]
     return "\n".join(out) + "\n"
