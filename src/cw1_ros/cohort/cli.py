@@ -8,6 +8,7 @@ finished (every selected student has a row; with --student: every part passed), 
 from __future__ import annotations
 
 import argparse
+import datetime
 import os
 import shutil
 import sys
@@ -76,6 +77,9 @@ def parse_args(argv=None):
                    help="for tests and benchmarks: the checker program (a Python file with check_submission.py's "
                         "options; default the package's own check_submission.py)")
     p.add_argument("--keep-work", action="store_true", help="keep each student's work folder (for debugging)")
+    p.add_argument("--worksheet", metavar="FILE",
+                   help="Moodle's grading worksheet (\"Download grading worksheet\"): OUT/moodle/grades.csv is it "
+                        "with Grade and Feedback comments filled in (without it: a worksheet made from the cohort)")
     args = p.parse_args(argv)
     modes = [m for m in (args.cohort, args.student, args.merge) if m]
     if len(modes) != 1:
@@ -84,6 +88,8 @@ def parse_args(argv=None):
         p.error("-j must be at least 1")
     if not args.timeout > 0:
         p.error("--timeout must be positive")
+    if args.worksheet and not os.path.isfile(args.worksheet):
+        p.error("--worksheet %s: no such file" % args.worksheet)
     args.shard_kn = None
     if args.shard:
         if not args.cohort:
@@ -131,15 +137,41 @@ def _needed_paths(checker: str) -> List[str]:
     return sorted(set(out))
 
 
+def _moodle_lines(out: str) -> List[str]:
+    """What the run prints of the Moodle files: what was filled in, and what did not match."""
+    try:
+        facts = outputs.read_run(out).get("moodle")
+    except ValueError:
+        return []
+    if not facts:
+        return []
+    folder = os.path.join(out, outputs.MOODLE)
+    lines = ["grade_cohort: %s: %d grades filled in%s; %s: %d feedback files" % (
+        os.path.join(folder, "grades.csv"), facts.get("filled", 0),
+        " (into %s)" % facts["worksheet"] if facts.get("worksheet") else " (a worksheet made from the cohort)",
+        os.path.join(folder, "feedback.zip"), facts.get("feedback_files", 0))]
+    for key, what in (("rows_without_submission", "worksheet rows without a submission (left blank)"),
+                      ("submissions_without_row", "submissions without a worksheet row"),
+                      ("not_graded", "not graded (status error: left blank for you)"),
+                      ("no_participant", "submissions without a Moodle participant id")):
+        if facts.get(key):
+            lines.append("grade_cohort: %d %s: %s" % (len(facts[key]), what, ", ".join(facts[key])))
+    if len(lines) > 1:
+        lines.append("grade_cohort: the list: %s" % os.path.join(folder, "unmatched.txt"))
+    return lines
+
+
 def _merge(args) -> int:
     try:
         rubric = load_rubric(args.rubric) if args.rubric else None
-        rows = outputs.merge(args.merge, args.out, rubric)
+        rows = outputs.merge(args.merge, args.out, rubric, args.worksheet)
     except ValueError as exc:
         print("grade_cohort: cannot merge: %s" % exc, file=sys.stderr)
         return EXIT_CANNOT
-    print("grade_cohort: merged %d students from %d outputs into %s (gradebook.csv, summary.md, summary.png)"
-          % (len(rows), len(args.merge), args.out))
+    print("grade_cohort: merged %d students from %d outputs into %s (index.html, gradebook.csv, summary.md, "
+          "summary.png)" % (len(rows), len(args.merge), args.out))
+    for line in _moodle_lines(os.path.abspath(args.out)):
+        print(line)
     return EXIT_DONE
 
 
@@ -148,7 +180,11 @@ def main(argv=None) -> int:
     if args.merge:
         return _merge(args)
     started = time.monotonic()
+    started_at = datetime.datetime.now(datetime.timezone.utc).replace(microsecond=0).isoformat()
     try:
+        if args.worksheet:
+            from cw1.cohort.moodle import read_worksheet
+            read_worksheet(args.worksheet)              # a bad worksheet stops the run before any grading
         rubric = load_rubric(args.rubric)
         if args.student:
             selected = [studentlib.student_from_path(args.student)]
@@ -204,8 +240,13 @@ def main(argv=None) -> int:
             run = {"sandbox": runner.sandbox, "no_sandbox_runs": [] if runner.sandbox else [out],
                    "shard": args.shard or "", "interrupted": interrupted,
                    "not_graded": sorted(s.key for s in selected if s.key not in done),
-                   "skipped_entries": skipped_entries, "checker_version": version, "jobs": jobs}
-            rows = outputs.write_outputs(out, keys, rubric, run)
+                   "skipped_entries": skipped_entries, "checker_version": version, "jobs": jobs,
+                   "started": started_at, "seconds": round(time.monotonic() - started, 1)}
+            try:
+                rows = outputs.write_outputs(out, keys, rubric, run, args.worksheet)
+            except ValueError as exc:       # the worksheet was read at the start: it changed since
+                print("grade_cohort: %s" % exc, file=sys.stderr)
+                return EXIT_CANNOT
         else:
             rows = []
     finally:
@@ -215,7 +256,9 @@ def main(argv=None) -> int:
     print("grade_cohort: %d students (%d graded, %d unchanged) in %s s%s: %s, %s" % (
         len(done), graded, len(done) - graded, format_marks(time.monotonic() - started),
         "; interrupted, %d not graded" % (len(selected) - len(done)) if interrupted else "",
-        os.path.join(out, "gradebook.csv"), os.path.join(out, "summary.md")))
+        os.path.join(out, "gradebook.csv"), os.path.join(out, "index.html")))
+    for line in _moodle_lines(out):
+        print(line)
     if not runner.sandbox:
         print("grade_cohort: ran with --no-sandbox", file=sys.stderr)
     if interrupted:
