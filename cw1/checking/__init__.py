@@ -7,7 +7,9 @@ not by the digits of one convention.
 * :mod:`.results`: statuses, a failing case, a check;
 * :mod:`.layout`: which fields of a service request or response hold the values;
 * :mod:`.q4`: the rotation services (cases, judges, the usual mistakes);
-* :mod:`.q5`: the tf frames of 5b and 5d (readings, reference arm, levels (a) and (b)).
+* :mod:`.q5`: the tf frames of 5b and 5d (readings, reference arm, levels (a) and (b));
+* :mod:`.identify`: the DH table a node implements, read off its frames;
+* :mod:`.diagnose`: that table against the nearest one level (a) accepts, the mistakes named.
 
 Every public name of the modules is also a name of this package (``from cw1 import checking as
 ck; ck.grade_5b``).
@@ -16,7 +18,9 @@ from .results import *  # noqa: F401,F403
 from .layout import *  # noqa: F401,F403
 from .q4 import *  # noqa: F401,F403
 from .q5 import *  # noqa: F401,F403
-from . import layout, q4, q5, results
+from .identify import *  # noqa: F401,F403
+from .diagnose import *  # noqa: F401,F403
+from . import diagnose, identify, layout, q4, q5, results
 from cw1 import rotations  # noqa: F401  (ck.rotations, as in the single-module checker)
 
-__all__ = results.__all__ + layout.__all__ + q4.__all__ + q5.__all__
+__all__ = results.__all__ + layout.__all__ + q4.__all__ + q5.__all__ + identify.__all__ + diagnose.__all__

@@ -49,12 +49,14 @@ import math
 import os
 import re
 from dataclasses import dataclass
-from typing import Callable, Dict, List, Optional, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from cw1 import dh, urdf_dh
 from cw1.models import JOINT_NAMES, YOUBOT_5B, YOUBOT_5D
+from .diagnose import Diagnosis, diagnose_table, table_json
+from .identify import Table, identify_table
 from .results import ADVICE, FAIL, PASS, Check, Failure, format_numbers
 
 __all__ = [
@@ -63,7 +65,8 @@ __all__ = [
     "template_joint_state", "shuffled_joint_state", "joint_state_order",
     "joint_configurations", "near_half_turn", "kinematics_readings", "half_turn_reading", "half_turn_readings",
     "ChainFit", "fit_chain", "frames_error",
-    "ReferenceArm", "reference_arm", "grade_5b", "grade_5d", "diagnose_frames",
+    "ReferenceArm", "reference_arm", "grade_5b", "grade_5d", "level_a_failed", "frames_table", "frames_diagnosis",
+    "diagnose_frames",
     "frame_sets", "question_from_home", "part_for_file",
 ]
 
@@ -615,10 +618,6 @@ def _home_origins(home) -> Optional[np.ndarray]:
 # --------------------------------------------------------------------------------------------
 # Q5: 5b
 # --------------------------------------------------------------------------------------------
-#: Level (a) properties of 5b that no change of the readings can alter (their key).
-_INVARIANT_5B = ("stack", "distance")
-
-
 def _level_a_5b(obs, home=None):
     """The level (a) properties of 5b frames (see the module doc): (worsts, detail lines)."""
     fit = fit_chain(obs)
@@ -923,154 +922,85 @@ def grade_5d(part: str, arm: ReferenceArm, observations, home=None) -> List[Chec
 # --------------------------------------------------------------------------------------------
 # Q5: naming the mistake
 # --------------------------------------------------------------------------------------------
-def _with_readings(obs, fn):
-    return [(lb, fn(q), F) for lb, q, F in obs]
+def level_a_failed(kind: str, observations, arm: Optional[ReferenceArm] = None, home=None) -> bool:
+    """True when the frames of ``observations`` fail level (a) of ``kind`` ("5b" / "5d"; 5d
+    needs ``arm``), as :func:`grade_5b` / :func:`grade_5d` grade it (no frames: True)."""
+    obs = _observations(observations)
+    if not obs:
+        return True
+    if kind == "5b":
+        worsts = _level_a_5b(obs, home)[0]
+    elif kind == "5d":
+        if arm is None:
+            raise ValueError("diagnose_frames: kind '5d' needs the reference arm")
+        worsts = _level_a_5d(arm, obs, home)[0]
+    else:
+        raise ValueError("kind: expected '5b' or '5d', got %r" % (kind,))
+    return not all(w.ok for w in worsts)
 
 
-def _hypotheses(kind) -> List[Tuple[str, Callable]]:
-    out: List[Tuple[str, Callable]] = [("joint readings treated as degrees (converted with radians())",
-                                        lambda q: np.radians(q))]
-    for js in ((0, 4), (0,), (4,), (1,), (2,), (3,)):
-        def negate(q, js=js):
-            q = np.array(q, dtype=float)
-            q[list(js)] *= -1.0
-            return q
-        words = " and ".join("arm_joint_%d" % (j + 1) for j in js)
-        out.append(("polarity: the frames follow %s turned the other way%s" % (
-            words, " (in the URDF joints 1 and 5 turn about -z)" if kind == "5d" else ""), negate))
-    return out
+def frames_table(kind: str, observations, arm: Optional[ReferenceArm] = None, home=None,
+                 failed: Optional[bool] = None) -> Tuple[Optional[Table], Optional[Diagnosis]]:
+    """The table a node's frames implement (:func:`cw1.checking.identify.identify_table`) and its
+    diagnosis against the reference family (:func:`cw1.checking.diagnose.diagnose_table`), or
+    (None, None) without frames.
+
+    kind, observations, arm, home: as for :func:`diagnose_frames`; failed: whether level (a)
+    failed, when the caller has graded it (else graded here).  The diagnosis names differences
+    only when level (a) failed.
+    """
+    if kind not in ("5b", "5d"):
+        raise ValueError("kind: expected '5b' or '5d', got %r" % (kind,))
+    if kind == "5d" and arm is None:
+        raise ValueError("diagnose_frames: kind '5d' needs the reference arm")
+    obs = _observations(observations)
+    if not obs:
+        return None, None
+    if failed is None:
+        failed = level_a_failed(kind, obs, arm, home)
+    table = identify_table(obs)
+    return table, diagnose_table(kind, table, arm.model if arm is not None else None, failed)
 
 
-def _identity_frames(obs, reference) -> List[int]:
-    """Frames (1-based) whose rotation is the identity at every reading while the reference's is
-    not at some reading."""
-    out = []
-    for i in range(5):
-        ident = all(np.isfinite(F[i]).all() and _rotation_angle(F[i][:3, :3]) <= ANG_TOL for _, _, F in obs)
-        ref_turns = any(_rotation_angle(reference(q)[i][:3, :3]) > ANG_TOL for _, q, _ in obs)
-        if ident and ref_turns:
-            out.append(i + 1)
-    return out
-
-
-def _ratio(worsts, keys=None) -> float:
-    vals = [w.ratio for w in worsts if keys is None or w.key in keys]
-    return max(vals) if vals else 0.0
+def frames_diagnosis(kind: str, observations, arm: Optional[ReferenceArm] = None, home=None,
+                     failed: Optional[bool] = None) -> Tuple[List[str], Optional[Dict]]:
+    """(the sentences of :func:`diagnose_frames`, the table for the --json result) of a Q5
+    part: the table a plain dict as :func:`cw1.checking.diagnose.table_json` gives it (None
+    without frames).  failed: whether level (a) failed, when the caller graded it (else graded
+    here)."""
+    obs = _observations(observations)
+    if failed is None:
+        failed = level_a_failed(kind, obs, arm, home)
+    table, diagnosis = frames_table(kind, obs, arm, home, failed)
+    if diagnosis is None:
+        return [], None
+    if not failed:
+        named = _theta1_named(obs) if kind == "5b" else ""
+        notes = [named] if named else []
+    else:
+        notes = list(diagnosis.causes)
+    return notes, table_json(table, diagnosis)
 
 
 def diagnose_frames(kind: str, observations, arm: Optional[ReferenceArm] = None, home=None) -> List[str]:
-    """Sentences naming the mistakes that wrong frames match ([] when there is nothing to name).
+    """Sentences naming the mistakes of wrong frames ([] when there is nothing to name).
 
     kind: "5b" or "5d" (5d needs ``arm``).  observations: (label, q (5,), frames (5, 4, 4) or
     None[, ...]) tuples as for :func:`grade_5b` (a fourth element, e.g. the message sent, is
     ignored).  home: as for :func:`grade_5b` / :func:`grade_5d`.
 
-    A reading hypothesis (readings treated as degrees; one joint, or joints 1 and 5, turned the
-    other way) is named only when it explains the frames: graded at the readings the node would
-    have used, every level (a) property that depends on the readings holds (5b), or the error
-    drops to what the home reading shows (5d: a wrong d1 stays).  Also named: frames published
-    without rotation (identity quaternions) while the reference's turn; for 5d a d1 or d5 other
-    than the URDF's (frame 1's height against joint 2's axis; frame 5's distance from frame 4
-    along z4 against arm_link_ee's); for 5b, when level (a) holds, a theta1 offset (a constant
-    turn of the whole arm about base z, level (b)).
+    The node's own table is identified from its frames and compared, parameter by parameter,
+    with the nearest table level (a) accepts (:func:`frames_table`); when level (a) fails, every
+    difference is named (frames without rotation, millimetres, readings as degrees, modified DH,
+    a frame turning with another joint, joints turned the other way, each wrong a, alpha, d,
+    theta with both values).  When level (a) holds, nothing is named but, for 5b, a theta1
+    offset (a constant turn of the whole arm about base z, level (b)).
     """
-    obs = _observations(observations)
-    if not obs:
-        return []
-    if kind == "5b":
-        return _diagnose_5b(obs, home)
-    if kind == "5d":
-        if arm is None:
-            raise ValueError("diagnose_frames: kind '5d' needs the reference arm")
-        return _diagnose_5d(arm, obs, home)
-    raise ValueError("kind: expected '5b' or '5d', got %r" % (kind,))
-
-
-def _identity_text(frames):
-    return "frames published without rotation (identity quaternions): frame%s %s" % (
-        "s" if len(frames) > 1 else "", ", ".join(map(str, frames)))
-
-
-def _diagnose_5b(obs, home):
-    worsts, _ = _level_a_5b(obs, home)
-    found = []
-    if all(w.ok for w in worsts):
-        named = _theta1_named(obs)
-        return [named] if named else []
-    ident = _identity_frames(obs, lambda q: dh.fkine(YOUBOT_5B, q))
-    if ident:
-        found.append(_identity_text(ident))
-    dependent = [w for w in worsts if w.key not in _INVARIANT_5B]
-    if not ident and any(not w.ok for w in dependent):
-        for text, fn in _hypotheses("5b"):
-            try:
-                trial, _ = _level_a_5b(_with_readings(obs, fn), home)
-            except (ValueError, IndexError):
-                continue
-            if all(w.ok for w in trial if w.key not in _INVARIANT_5B):
-                found.append(text)
-                break
-    return found
-
-
-def _home_frames_5d(obs, home):
-    """The frames at q = 0: the home frames given, a home observation, or the node's own chain's
-    prediction when that chain is constant; None otherwise."""
-    if home is not None and np.asarray(home).shape == (5, 4, 4):
-        return np.asarray(home, dtype=float)
-    for _, q, F in obs:
-        if not np.any(q):
-            return F
-    fit = fit_chain(obs, polarity_free=True)
-    if fit is not None and fit.constant():
-        return fit.home()
-    return None
-
-
-def _diagnose_5d(arm, obs, home):
-    worsts, _ = _level_a_5d(arm, obs, home)
-    base_ratio = _ratio(worsts)
-    found = []
-    H = _home_frames_5d(obs, home)
-    if base_ratio > 1.0:
-        ident = _identity_frames(obs, lambda q: dh.fkine(arm.model, q))
-        if ident:
-            found.append(_identity_text(ident))
-        else:
-            home_ratio = 0.0
-            if H is not None:
-                w0, _ = _level_a_5d(arm, [("home", np.zeros(5), H)], H)
-                home_ratio = _ratio(w0)
-            # a constant error (a wrong d1) shows at home and up to twice in the fixed-in-link
-            # poses (home and the reading each off by it): what no reading hypothesis removes
-            floor = max(1.0, 2.5 * home_ratio)
-            best = None
-            for text, fn in _hypotheses("5d"):
-                try:
-                    trial, _ = _level_a_5d(arm, _with_readings(obs, fn), H if H is not None else home)
-                except (ValueError, IndexError):
-                    continue
-                r = _ratio(trial)
-                if r <= floor and r < 0.25 * base_ratio and (best is None or r < best[0]):
-                    best = (r, text)
-            if best is not None:
-                found.append(best[1])
-    # d1 and d5: the same at every reading of a DH chain
-    F = H if H is not None else _first_finite(obs)[2]
-    if np.isfinite(F).all():
-        pts, _, _ = arm.axes(np.zeros(5))
-        h1, h2 = float(F[0][2, 3]), float(pts[1][2])
-        if abs(h1 - h2) > POS_TOL:
-            found.append("d1: frame 1 is %.4f m above base_link; the axis of arm_joint_2 is %.4f m "
-                         "above it" % (h1, h2))
-        z4 = F[3][:3, 2] / np.linalg.norm(F[3][:3, 2])
-        d5 = float(np.dot(F[4][:3, 3] - F[3][:3, 3], z4))
-        d5_true = float(arm.model.d[4])
-        if abs(abs(d5) - d5_true) > POS_TOL:
-            found.append("d5: frame 5 is %.4f m from frame 4 along z4; arm_link_ee is %.4f m from "
-                         "the DH frame 4 origin along joint 5's axis (level (a) accepts frame 5 anywhere on "
-                         "that axis; level (b) asks for arm_link_ee)" % (abs(d5), d5_true))
-    return found
+    if kind not in ("5b", "5d"):
+        raise ValueError("kind: expected '5b' or '5d', got %r" % (kind,))
+    if kind == "5d" and arm is None:
+        raise ValueError("diagnose_frames: kind '5d' needs the reference arm")
+    return frames_diagnosis(kind, observations, arm, home)[0]
 
 
 # --------------------------------------------------------------------------------------------

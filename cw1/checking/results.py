@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Dict, List
+from typing import Dict, List, Optional
 
 import numpy as np
 
@@ -79,7 +79,12 @@ class PartResult:
     key: one of :data:`PARTS`; expected: the part was asked for (an option, or a started node
     that answers it); names: the service or frame names found ([] when not found); checks: its
     checks in report order; why_missing: when expected and not found, why (a process's first
-    error, or what was looked for).
+    error, or what was looked for); table: for a Q5 part with frames, the DH table the node
+    implements beside the nearest reference and their differences, a plain dict
+    {"student": [row, ...], "reference": [row, ...], "differences": [{"row", "param", "student",
+    "reference", "words"}, ...]}, rows {"row", "joint", "sign", "form", "a", "alpha", "d",
+    "theta", "residual": {"position", "angle"}, "scale"} (:func:`cw1.checking.diagnose.table_json`,
+    docs/checking.md "Machine-readable result"); None otherwise.
     """
 
     key: str
@@ -87,6 +92,7 @@ class PartResult:
     names: List[str] = field(default_factory=list)
     checks: List[Check] = field(default_factory=list)
     why_missing: str = ""
+    table: Optional[Dict] = None
 
     @property
     def label(self) -> str:
@@ -107,8 +113,11 @@ class PartResult:
 
     def to_json(self) -> Dict:
         """{"part", "verdict", "names", "checks": [{"name", "status", "detail", "cause"}]}
-        (statuses in lower case)."""
-        return {"part": self.key, "verdict": self.verdict, "names": list(self.names),
-                "checks": [{"name": c.name, "status": c.status.lower(), "detail": c.summary,
-                            "cause": c.diagnosis} for c in self.checks]}
+        (statuses in lower case), and "table" (see the class doc) for a Q5 part that has one."""
+        out = {"part": self.key, "verdict": self.verdict, "names": list(self.names),
+               "checks": [{"name": c.name, "status": c.status.lower(), "detail": c.summary,
+                           "cause": c.diagnosis} for c in self.checks]}
+        if self.table is not None and self.key in ("q5b", "q5d"):
+            out["table"] = self.table
+        return out
 

@@ -339,7 +339,7 @@ def test_5b_wrong_link_length_fails(readings):
     assert checks[0].status == ck.FAIL
     labels = [f.label for f in checks[0].failures]
     assert "|o2 o3| = 0.135 m" in labels and not any(lb.startswith("joint") for lb in labels)
-    assert notes == []                                         # no reading mistake explains it
+    assert notes == ["a3 = 0.136 m; the figure's is 0.135 m"]   # no reading mistake: the length itself
 
 
 def test_5b_wrong_d1_fails_the_home_stack_with_or_without_probe(readings):
@@ -389,7 +389,7 @@ def test_5d_frame_5_on_arm_link_5(readings, arm):
     checks, notes = graded_5d(readings, arm, LINK5_5D)
     assert statuses(checks) == [ck.PASS, ck.ADVICE]
     assert "frame 5 is 0.055 m before arm_link_ee on joint 5's axis, at arm_link_5" in checks[1].summary
-    assert notes and notes[0].startswith("d5: frame 5 is 0.1300 m")
+    assert notes == []                          # level (a) accepts frame 5 anywhere on joint 5's axis
 
 
 @pytest.mark.parametrize("j", range(5))
@@ -405,8 +405,8 @@ def test_5d_seed_table_named(readings, arm):
     assert checks[0].status == ck.FAIL
     text = " ".join(notes)
     assert "polarity" in text and "arm_joint_1 and arm_joint_5" in text
-    assert "d1: frame 1 is 0.1470 m" in text and "0.1450 m" in text
-    assert "d5: frame 5 is 0.2180 m" in text and "0.1850 m" in text
+    assert "d1 = 0.147 m" in text and "0.145 m above base_link" in text
+    assert "d5" not in text                     # 0.218 puts frame 5 on joint 5's axis: level (a) accepts it
 
 
 @pytest.mark.parametrize("j", [0, 1, 2, 3])

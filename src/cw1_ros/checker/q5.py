@@ -63,6 +63,7 @@ class FrameSet:
         self.sent = []              # the Sent of each reading of obs
         self.msgs = []              # /tf messages that carried one reading's frames
         self.silent = 0
+        self.table = None           # the identified DH table for --json (cw1.checking.frames_diagnosis)
 
     @property
     def key(self):

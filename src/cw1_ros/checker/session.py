@@ -268,7 +268,7 @@ class Session:
         live = robust.Liveness(lambda fs: self.node_alive(fs.publisher), lambda fs: self.node_error(fs.publisher))
         for fs in self.sets:
             self.results[fs.key] = ck.PartResult(fs.key, fs.key in self.expected, list(fs.frames),
-                                                 self._kinematics(fs, arm))
+                                                 self._kinematics(fs, arm), table=fs.table)
         by_name = robust.joints_by_name(self.q5, self.sets, self.opts.seed, live)
         good = next((q for _, q, F in self.sets[0].obs if F is not None), readings[0][1])
         unusable = robust.unusable_joint_states(self.q5, self.sets, good, live,
@@ -300,7 +300,8 @@ class Session:
             graded = ck.grade_5b(label, fs.obs, home=home)
         else:
             graded = ck.grade_5d(label, arm, fs.obs, home=home)
-        notes = ck.diagnose_frames(fs.question, fs.obs, arm, home=home)
+        notes, fs.table = ck.frames_diagnosis(fs.question, fs.obs, arm, home=home,
+                                              failed=graded[0].status != ck.PASS)
         for c in graded:
             if c.status != ck.PASS and notes:
                 c.diagnosis = "; ".join(notes)
