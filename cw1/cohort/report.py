@@ -1,15 +1,18 @@
 """The feedback of one student, ``OUT/<student>/report.md`` (Markdown, no ROS).
 
-In order: the marks and the status; one row per graded part (verdict, marks, why it was not
-checked); what the grader did with the submission (what it changed, as advice; which program
-answered each part; the build and its first error); the marks of each check; the checker's own
-report, its headings one level down.
+In order, one screen: the marks and the status; one row per graded part (verdict, marks, why
+it was not checked); then per checked part its verdict and marks, the marks it did not earn,
+one line per cause (each once, with the checks it explains) and, for Q5, the DH table read off
+the frames beside the reference (:mod:`cw1.checking.feedback`, shared with the checker's own
+report); then what the grader did with the submission (what it changed, as advice; which
+program answered each part; the build and its first error) and links to what stays beside the
+report: ``result.json`` (every check) and ``logs/`` (the logs, the checker's full report).
 """
 from __future__ import annotations
 
-import re
-from typing import Dict, Optional
+from typing import Dict, List, Optional
 
+from cw1.checking import feedback
 from cw1.checking.results import PART_LABELS
 
 from .results import CheckerResult, StudentRecord
@@ -37,12 +40,16 @@ def part_marks(record: StudentRecord, result: Optional[CheckerResult], rubric: R
     return out
 
 
-def _cell(text) -> str:
-    return " ".join(str(text).split()).replace("|", "\\|")
+_cell = feedback.cell
 
 
-def _demote(markdown: str) -> str:
-    return re.sub(r"(?m)^(#{1,5}) ", r"#\1 ", markdown)
+def _lost(rubric: Rubric, part: str, entry: dict) -> List[str]:
+    """'Marks not earned: random (8 of 8), DH table: joints (5 of 5).' ([] when none is lost)."""
+    lost = [(name, marks - got, marks) for name, got, marks in rubric.part_breakdown(part, entry) if got < marks - 1e-9]
+    if not lost:
+        return []
+    return ["Marks not earned: %s." % ", ".join("%s (%s of %s)" % (name, format_marks(m), format_marks(total))
+                                                for name, m, total in lost)]
 
 
 def _build_lines(record: StudentRecord):
@@ -62,7 +69,8 @@ def _build_lines(record: StudentRecord):
 
 def student_report(record: StudentRecord, result: Optional[CheckerResult], rubric: Rubric,
                    checker_report: str = "") -> str:
-    """The Markdown feedback of one student."""
+    """The Markdown feedback of one student.  checker_report: the checker's own report as kept
+    in ``logs/checker_report.md`` ("" when none): linked, not pasted."""
     marks = part_marks(record, result, rubric)
     total = sum(marks.values())
     who = ("%s (%s)" % (record.name, record.student)) if record.name else record.student
@@ -83,7 +91,15 @@ def student_report(record: StudentRecord, result: Optional[CheckerResult], rubri
                 verdict += ": " + why
         out.append("| %s | %s | %s of %s |" % (PART_LABELS.get(part, part), _cell(verdict),
                                                format_marks(marks[part]), format_marks(rubric.part_total(part))))
-    out += ["", "## What the grader did with your submission", ""]
+    out.append("")
+    for part in rubric.part_keys:
+        entry = result.parts.get(part) if result is not None else None
+        if entry is None or record.part_states.get(part) != "checked":
+            continue
+        marks_text = "%s of %s marks" % (format_marks(marks[part]), format_marks(rubric.part_total(part)))
+        out += feedback.part_block(PART_LABELS.get(part, part), entry, str(entry.get("verdict", "")),
+                                   marks_text, extra=_lost(rubric, part, entry))
+    out += ["## What the grader did with your submission", ""]
     if record.advice:
         out += ["Advice (the grader changed or left out these in its copy; fix them in your submission):", ""]
         out += ["- %s" % a for a in record.advice] + [""]
@@ -99,23 +115,9 @@ def student_report(record: StudentRecord, result: Optional[CheckerResult], rubri
         out.append(line)
     if not record.sandbox:
         out.append("- The code ran without the sandbox (--no-sandbox).")
-    if result is not None:
-        out += ["", "## Marks of each check", ""]
-        for part in rubric.part_keys:
-            entry = result.parts.get(part)
-            if not entry or record.part_states.get(part) != "checked":
-                continue
-            out += ["### %s" % PART_LABELS.get(part, part), "", "| check | status | marks | detail |", "|---|---|---|---|"]
-            scheme = rubric.parts.get(part, {})
-            for c in entry.get("checks") or ():
-                cm = scheme.get(c.get("name"))
-                status = str(c.get("status", "")).lower()
-                got = "%s of %s" % (format_marks(cm.earned(status)), format_marks(cm.marks)) if cm else "-"
-                detail = c.get("detail", "")
-                if c.get("cause"):
-                    detail = "%s (likely cause: %s)" % (detail, c["cause"])
-                out.append("| %s | %s | %s | %s |" % (_cell(c.get("name")), status, got, _cell(detail)))
-            out.append("")
-    if checker_report.strip():
-        out += ["", "## The checker's report", "", _demote(checker_report.strip()), ""]
+    kept = ["[`result.json`](result.json): every check, its detail and cause"] if result is not None else []
+    kept.append("[`logs/`](logs/): the build's and the checker's logs"
+                + (", the checker's full report [`logs/checker_report.md`](logs/checker_report.md) (its "
+                   "Details: the failing cases)" if checker_report.strip() else ""))
+    out += ["- Kept beside this report: %s." % "; ".join(kept)]
     return "\n".join(out).rstrip() + "\n"

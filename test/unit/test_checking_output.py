@@ -158,10 +158,19 @@ def test_report(tmp_path):
     run.processes = [ProcessInfo("rosrun cw1q5 cw1q5d_node.py", 1, "NameError: name 'x' is not defined", "", True)]
     write_report(str(path), run)
     text = path.read_text()
-    assert "## Feedback" in text and "Likely cause: asin of an argument past +-1." in text
-    assert "frames differ \\| from the model" in text      # table cells escaped
-    assert "| `rosrun cw1q5 cw1q5d_node.py` | exit 1 | NameError: name 'x' is not defined |" in text
-    assert "Every check passed." not in text
+    summary, _, details = text.partition("\n## Details\n")
+    # the part's feedback first: its verdict, what it was found as, its cause once with its check
+    assert "\n## Q4 quat2zyx: fail\n\nFound as /quat2zyx.\n\n" \
+           "- asin of an argument past +-1 — pitch +-90 deg: 9 of 10 cases\n" in summary
+    assert "\n## Q5b: pass\n" in summary and "- 5b model (b): frames differ | from the model" in summary
+    assert summary.count("asin of an argument past +-1") == 1 and "Every check passed." not in text
+    assert "Cause: asin of an argument past +-1." in details     # once above its cases
+    assert "| no answer | asin past +-1 |" in details            # a case's own note
+    assert "frames differ \\| from the model" in details       # table cells escaped
+    assert "| `rosrun cw1q5 cw1q5d_node.py` | exit 1 | NameError: name 'x' is not defined |" in details
+    run.parts[0].checks = [ZYX[0]]
+    write_report(str(path), run)
+    assert "\n## Q4 quat2zyx: pass\n\nFound as /quat2zyx.\n\nEvery check passed.\n" in path.read_text()
 
 
 def test_json_schema(tmp_path):

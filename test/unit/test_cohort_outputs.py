@@ -140,8 +140,15 @@ def test_report_of_a_student():
     assert "| Q5b | not built: cw1q5 did not build: CMake Error | 0 of 25 |" in text
     assert "| Q5d | missing: NameError: x | 0 of 25 |" in text
     assert "- Windows line endings (CRLF) converted" in text
-    assert "| random | fail | 0 of 8 | d (likely cause: asin) |" in text
-    assert "## The checker's report" in text and "\n## Checker report\n" in text and "\n### Feedback" in text
+    # per checked part: verdict and marks, the marks not earned, the cause with its check
+    assert "\n## Q4 quat2zyx: fail, 17 of 25 marks\n\nFound as x.\n\nMarks not earned: random (8 of 8).\n\n" \
+           "- asin — random\n" in text
+    assert "\n## Q4 quat2rodrigues: pass, 25 of 25 marks\n\nFound as x.\n\nEvery check passed.\n" in text
+    assert "## Q5b:" not in text and "## Q5d:" not in text            # not checked: their rows say why
+    # the checker's report is linked (logs/checker_report.md), not pasted
+    assert "Checker report" not in text and "Feedback" not in text
+    assert "[`logs/checker_report.md`](logs/checker_report.md)" in text and "[`result.json`](result.json)" in text
+    assert "checker_report.md" not in student_report(rec, res, RUBRIC, "")
 
 
 def test_shards_are_deterministic_and_cover():

@@ -10,9 +10,10 @@ from dataclasses import dataclass, field
 from typing import Dict, List
 
 from cw1 import checking as ck
+from cw1.checking import feedback
 
 __all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_CANNOT", "SCHEMA", "CheckRun", "ProcessInfo", "format_table",
-           "write_junit", "write_report", "write_json"]
+           "write_junit", "write_report", "report_lines", "write_json"]
 
 EXIT_OK, EXIT_FAILED, EXIT_CANNOT = 0, 1, 2
 SCHEMA = 1
@@ -122,67 +123,73 @@ def write_junit(path: str, run: CheckRun):
     ET.ElementTree(root).write(path, encoding="utf-8", xml_declaration=True)
 
 
-def _md(text) -> str:
-    return str(text).replace("|", "\\|").replace("\n", " ")
+_md = feedback.cell
 
 
-def write_report(path: str, run: CheckRun):
-    """Markdown: the verdict of each part, the table of checks, the feedback to paste (failures
-    with their causes, then advice), the failing cases, the processes, the tolerances."""
+def _failing_cases(c: ck.Check) -> List[str]:
+    """The Details of one check that is not PASS: its cause once, its cases (a case's note only
+    where it is not that cause), its worst errors."""
+    out = ["#### %s: %s (%s)" % (c.part, c.name, c.status), ""]
+    if c.diagnosis:
+        out += ["Cause: %s." % c.diagnosis.rstrip("."), ""]
+    if c.failures:
+        out += ["| case | input | answer | expected | error | note |", "|---|---|---|---|---|---|"]
+        for f in c.failures:
+            note = "" if f.note == c.diagnosis else f.note
+            out.append("| %s |" % " | ".join(_md(v) for v in (f.label, f.given, f.answer, f.expected, f.error, note)))
+        out.append("")
+    if c.details:
+        out += ["Worst errors:", ""] + ["- %s" % d for d in c.details] + [""]
+    return out
+
+
+def report_lines(run: CheckRun) -> List[str]:
+    """The Markdown report (:func:`write_report`) as lines."""
     out = ["# Coursework 1 check", ""]
     if run.command:
         out += ["Command: `%s`" % run.command, ""]
-    out += [run.summary_line() + ".", "", "| part | verdict | found as |", "|---|---|---|"]
+    out += [run.summary_line() + ".", "", "| part | verdict |", "|---|---|"]
     for p in run.parts:
-        out.append("| %s | %s | %s |" % (_md(p.label), p.verdict, _md(", ".join(p.names) or "-")))
-    out += ["", "| part | check | status | detail |", "|---|---|---|---|"]
-    for c in run.checks:
-        out.append("| %s | %s | %s | %s |" % (_md(c.part), _md(c.name), c.status, _md(c.summary)))
-    out += ["", "## Feedback", ""]
-    bad = [c for c in run.checks if c.status in (ck.FAIL, ck.ERROR)]
-    if not bad and not run.errors:
-        out.append("Every check passed.")
+        out.append("| %s | %s |" % (_md(p.label), p.verdict))
+    out.append("")
     for e in run.errors:
         out.append("- **The check could not be made**: %s." % e.rstrip("."))
-    for c in bad:
-        out.append("- **%s, %s**: %s%s" % (c.part, c.name, c.summary,
-                                          (". Likely cause: %s." % c.diagnosis.rstrip(".")) if c.diagnosis else ""))
-    advice = [c for c in run.checks if c.status == ck.ADVICE]
-    if advice:
-        out += ["", "Advice (not counted as failures):", ""]
-        for c in advice:
-            out.append("- %s, %s: %s%s" % (c.part, c.name, c.summary,
-                                          (" (%s)" % c.diagnosis.rstrip(".")) if c.diagnosis else ""))
+    if run.errors:
+        out.append("")
+    for p in run.parts:
+        out += feedback.part_block(p.label, p, p.verdict)
+    out += ["## Details", "", "### Every check", "", "| part | check | status | detail |", "|---|---|---|---|"]
+    for c in run.checks:
+        out.append("| %s | %s | %s | %s |" % (_md(c.part), _md(c.name), c.status, _md(c.summary)))
     failing = [c for c in run.checks if c.failures or (c.status != ck.PASS and c.details)]
     if failing:
-        out += ["", "## Failing cases", ""]
+        out += ["", "### Failing cases", ""]
     for c in failing:
-        out += ["### %s: %s (%s)" % (c.part, c.name, c.status), ""]
-        if c.diagnosis:
-            out += ["Likely cause: %s." % c.diagnosis.rstrip("."), ""]
-        if c.failures:
-            out += ["| case | input | answer | expected | error | note |", "|---|---|---|---|---|---|"]
-            for f in c.failures:
-                out.append("| %s | %s | %s | %s | %s | %s |" % tuple(_md(v) for v in (
-                    f.label, f.given, f.answer, f.expected, f.error, f.note)))
-            out.append("")
-        if c.details:
-            out += ["Worst errors:", ""] + ["- %s" % d for d in c.details] + [""]
+        out += _failing_cases(c)
     if run.processes:
-        out += ["", "## Processes", "", "| command | how it ended | first error |", "|---|---|---|"]
+        out += ["", "### Processes", "", "| command | how it ended | first error |", "|---|---|---|"]
         for p in run.processes:
             ended = ("exit %s" % p.exit if p.exit is not None else "stopped by the checker") \
                 if p.ended_early or p.exit is not None else "stopped by the checker"
             out.append("| `%s` | %s | %s |" % (_md(p.command), ended, _md(p.first_error or "-")))
         if run.logs:
             out += ["", "Logs: `%s`" % run.logs]
-    out += ["", "## Tolerances", "",
+    out += ["", "### Tolerances", "",
             "- Q4: |R(answer) - R(q)| <= %g per matrix entry; advice beyond %g; angle ranges with %g slack "
             "(float32 fields: their rounding); tiny angles relative %g; rotmat2quat | |q| - 1 | <= %g." % (
                 ck.ROT_TOL, ck.PRECISION_TOL, ck.RANGE_SLACK, ck.TINY_REL_TOL, ck.UNIT_TOL),
             "- Q5: positions %g m, angles %g rad." % (ck.POS_TOL, ck.ANG_TOL), ""]
+    return out
+
+
+def write_report(path: str, run: CheckRun):
+    """Markdown, what a student reads first above "## Details": the counts and the verdict of
+    each part, then per part its causes, each once with the checks and cases it explains, and
+    (Q5) the DH table read off the frames beside the reference (:mod:`cw1.checking.feedback`).
+    Below, in "Details": the table of every check, the failing cases, the processes, the
+    tolerances."""
     with open(path, "w", encoding="utf-8") as fh:
-        fh.write("\n".join(out))
+        fh.write("\n".join(report_lines(run)))
 
 
 def write_json(path: str, run: CheckRun):
