@@ -16,11 +16,11 @@ import tempfile
 import time
 from typing import List, Optional
 
-from cw1.cohort import outputs, shard, students as studentlib
+from cw1.cohort import outputs, shard, similarity_report, sources as sourcelib, students as studentlib
 from cw1.cohort.cache import file_digest
 from cw1.cohort.report import part_marks
 from cw1.cohort.results import read_result
-from cw1.cohort.rubric import format_marks, load_rubric
+from cw1.cohort.rubric import format_marks, load_rubric, parse_text
 from cw1.cohort.unpack import Limits as IntakeLimits
 
 from .grade import Settings
@@ -80,6 +80,12 @@ def parse_args(argv=None):
     p.add_argument("--worksheet", metavar="FILE",
                    help="Moodle's grading worksheet (\"Download grading worksheet\"): OUT/moodle/grades.csv is it "
                         "with Grade and Feedback comments filled in (without it: a worksheet made from the cohort)")
+    p.add_argument("--similarity", action="store_true",
+                   help="also compare every pair of submissions (their Python and C++ code, and their DH tables' "
+                        "mistakes): OUT/similarity.html; keeps each student's code in OUT/<student>/sources/")
+    p.add_argument("--template", metavar="DIR",
+                   help="with --similarity: the course template the students were given (a folder or an archive), "
+                        "left out of the comparison (default: code found in most submissions is left out)")
     args = p.parse_args(argv)
     modes = [m for m in (args.cohort, args.student, args.merge) if m]
     if len(modes) != 1:
@@ -90,6 +96,10 @@ def parse_args(argv=None):
         p.error("--timeout must be positive")
     if args.worksheet and not os.path.isfile(args.worksheet):
         p.error("--worksheet %s: no such file" % args.worksheet)
+    if args.similarity and args.student:
+        p.error("--similarity compares the submissions of a cohort: give DIR or --merge, not --student")
+    if args.template and not args.similarity:
+        p.error("--template goes with --similarity")
     args.shard_kn = None
     if args.shard:
         if not args.cohort:
@@ -137,6 +147,27 @@ def _needed_paths(checker: str) -> List[str]:
     return sorted(set(out))
 
 
+def _template(args, packages) -> Optional[dict]:
+    """The course template's code ({name: text}) of --template, or None; ValueError without any."""
+    if not args.template:
+        return None
+    if not os.path.exists(args.template):
+        raise ValueError("the template %s does not exist" % args.template)
+    code = sourcelib.take_in([os.path.abspath(args.template)], packages)
+    if not code:
+        raise ValueError("the template %s has no Python or C++ file in the packages %s"
+                         % (args.template, ", ".join(packages)))
+    return code
+
+
+def _similarity(args, out: str, folders: dict, template: Optional[dict]):
+    """OUT/similarity.html of the students {key: folder}; a line says what it found."""
+    said = similarity_report.write_report(out, folders, template, args.template or "")
+    print("grade_cohort: similarity: %d submissions compared, %d pairs flagged, %d groups with the same table "
+          "mistakes (%s s): %s" % (said["students"], said["flagged"], said["groups"], format_marks(said["seconds"]),
+                                   os.path.join(out, similarity_report.PAGE)))
+
+
 def _moodle_lines(out: str) -> List[str]:
     """What the run prints of the Moodle files: what was filled in, and what did not match."""
     try:
@@ -164,6 +195,13 @@ def _moodle_lines(out: str) -> List[str]:
 def _merge(args) -> int:
     try:
         rubric = load_rubric(args.rubric) if args.rubric else None
+        if args.similarity:
+            runs = [(o, outputs.read_run(o)) for o in args.merge]
+            packages = (rubric or parse_text(runs[0][1].get("rubric_text", ""), "")).packages
+            folders = {k: os.path.join(o, k) for o, run in runs for k in run["students"]}
+            if len(folders) == sum(len(run["students"]) for _, run in runs):
+                os.makedirs(args.out, exist_ok=True)
+                _similarity(args, os.path.abspath(args.out), folders, _template(args, packages))
         rows = outputs.merge(args.merge, args.out, rubric, args.worksheet)
     except ValueError as exc:
         print("grade_cohort: cannot merge: %s" % exc, file=sys.stderr)
@@ -195,6 +233,7 @@ def main(argv=None) -> int:
             hide = [args.cohort]
             if args.shard_kn:
                 selected = shard.select(selected, *args.shard_kn)
+        template = _template(args, rubric.packages)
     except ValueError as exc:
         print("grade_cohort: %s" % exc, file=sys.stderr)
         return EXIT_CANNOT
@@ -242,6 +281,9 @@ def main(argv=None) -> int:
                    "not_graded": sorted(s.key for s in selected if s.key not in done),
                    "skipped_entries": skipped_entries, "checker_version": version, "jobs": jobs,
                    "started": started_at, "seconds": round(time.monotonic() - started, 1)}
+            if args.similarity and not interrupted:
+                sourcelib.keep_all(out, [s for s in selected if s.key in done], rubric.packages, IntakeLimits())
+                _similarity(args, out, {k: os.path.join(out, k) for k in keys}, template)
             try:
                 rows = outputs.write_outputs(out, keys, rubric, run, args.worksheet)
             except ValueError as exc:       # the worksheet was read at the start: it changed since
