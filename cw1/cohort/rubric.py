@@ -12,9 +12,13 @@ A rubric is a YAML file (the default is ``rubric.yaml`` beside this module; docs
     parts:                                   # the checker's parts (cw1.checking.PARTS)
       q4_zyx: {identity: 2, random: 8, ...}  # check name -> marks
       q5b: {5b model (b): {marks: 3, advice: 0}, ...}
+      q5d:                                   # Q5 by the DH table read off the frames
+        table: {check: 5d DH frames (a), frames: 4, joints: 5, links: 10}
+    rodrigues: rotation_vector               # or also_classical: tan(theta/2)·u earns too
 
 :func:`load_rubric` reads and validates one (``ValueError`` naming the key that is wrong);
-:meth:`Rubric.part_marks` turns a part of the checker's result into marks.
+:meth:`Rubric.part_marks` turns a part of the checker's result into marks,
+:meth:`Rubric.part_breakdown` into the marks of each entry.
 """
 from __future__ import annotations
 
@@ -26,8 +30,11 @@ import re
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Tuple
 
-__all__ = ["NODE_PARTS", "KNOWN_CHECKS", "NodeSpec", "CheckMarks", "Rubric", "parse_rubric", "load_rubric",
-           "DEFAULT_RUBRIC", "format_marks", "parse_text"]
+from cw1.checking import feedback
+from cw1.checking.q4 import GIBBS
+
+__all__ = ["NODE_PARTS", "KNOWN_CHECKS", "RODRIGUES", "NodeSpec", "CheckMarks", "TableMarks", "Rubric",
+           "parse_rubric", "load_rubric", "DEFAULT_RUBRIC", "format_marks", "parse_text"]
 
 DEFAULT_RUBRIC = os.path.join(os.path.dirname(os.path.abspath(__file__)), "rubric.yaml")
 
@@ -46,6 +53,14 @@ KNOWN_CHECKS = {
     "q5b": _Q5 + ("5b geometry (a)", "5b model (b)"),
     "q5d": _Q5 + ("5d DH frames (a)", "5d joint positions (b)"),
 }
+#: What "Rodrigues" may be: the rotation vector theta·u only (the default, as the course's own
+#: solution), or also the classical Rodrigues parameters tan(theta/2)·u.
+RODRIGUES = ("rotation_vector", "also_classical")
+#: The part's property check a table entry of each Q5 part is decided by, by default.
+TABLE_CHECKS = {"q5b": "5b geometry (a)", "q5d": "5d DH frames (a)"}
+_TABLE_KEYS = ("check", "frames", "joints", "links")
+#: The differences about a row's joint: which reading drives it, its sign, readings as degrees.
+_SENSE = ("joint", "sign", "scale")
 _PKG = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 _FILE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.+-]*$")
 
@@ -87,6 +102,66 @@ class CheckMarks:
         return 0.0
 
 
+@dataclass(frozen=True)
+class TableMarks:
+    """The marks of a Q5 part by the DH table the checker read off the frames (its ``"table"``).
+
+    check: the property check that decides (when it passes or is advice, every mark is earned);
+    frames: marks for the frames published (a fifth for each row of the table but a row of form
+    "no frames"); joints: for each row driven by its joint and turning its way (a fifth each);
+    links: ((param, marks), ...) for each row's a, alpha, d and theta offset as the reference's
+    (a fifth of a parameter's marks each).  When the check fails, a row earns the marks no
+    difference of the table takes (a difference without a row is about every row): one about
+    the row's "joint", "sign" or "scale" (readings as degrees) takes its joint mark; one about a
+    parameter takes that parameter's mark; one about its "form" takes its link marks (for
+    "millimetres" those of a and d only); one of another kind takes its link marks; an undefined
+    parameter earns nothing.  A failed check whose table lists no difference earns the frames
+    only.  Without a table (no frames, an older result) the entry earns all of its marks when
+    the check passes, else nothing.
+    """
+
+    check: str
+    frames: float = 0.0
+    joints: float = 0.0
+    links: Tuple[Tuple[str, float], ...] = ()
+
+    @property
+    def marks(self) -> float:
+        return self.frames + self.joints + sum(m for _, m in self.links)
+
+    def earned(self, status: str, table: Optional[feedback.DHTable]) -> Dict[str, float]:
+        """{"frames", "joints", "links"}: the marks earned of each group; status: the decisive
+        check's (lower case, "" when absent); table: the part's (None without one)."""
+        full = {"frames": self.frames, "joints": self.joints, "links": sum(m for _, m in self.links)}
+        if status in ("pass", "advice"):
+            return full
+        got = {"frames": 0.0, "joints": 0.0, "links": 0.0}
+        if table is None:
+            return got
+        n = feedback.TABLE_ROWS
+        rows = [r for r in table.student if r.form != "no frames"]
+        got["frames"] = self.frames * len(rows) / n
+        diffs = table.differences
+        if not diffs:
+            return got
+        for row in rows:
+            mine = [d for d in diffs if d.row is None or d.row == row.row]
+            if not any(d.param in _SENSE for d in mine):
+                got["joints"] += self.joints / n
+            taken = set()
+            for d in mine:
+                if d.param in feedback.LINK_PARAMS:
+                    taken.add(d.param)
+                elif d.param == "form" and d.student == "millimetres":
+                    taken |= {"a", "d"}
+                elif d.param not in _SENSE:
+                    taken |= set(feedback.LINK_PARAMS)
+            for param, marks in self.links:
+                if param not in taken and row.value(param) is not None:
+                    got["links"] += marks / n
+        return got
+
+
 @dataclass
 class Rubric:
     """A validated rubric: its nodes (in order), the marks of each part's checks, and its name."""
@@ -97,6 +172,8 @@ class Rubric:
     source: str = ""
     text: str = ""
     warnings: List[str] = field(default_factory=list)
+    tables: Dict[str, TableMarks] = field(default_factory=dict)
+    rodrigues: str = "rotation_vector"
 
     @property
     def packages(self) -> Tuple[str, ...]:
@@ -118,23 +195,47 @@ class Rubric:
         return next((n for n in self.nodes if n.part == part), None)
 
     def part_total(self, part: str) -> float:
-        return sum(c.marks for c in self.parts.get(part, {}).values())
+        table = self.tables.get(part)
+        return sum(c.marks for c in self.parts.get(part, {}).values()) + (table.marks if table else 0.0)
 
     @property
     def total(self) -> float:
         return sum(self.part_total(p) for p in self.part_keys)
 
     def part_marks(self, part: str, result_part: Optional[dict]) -> float:
-        """Marks of one part from its --json entry ({"verdict", "checks": [{"name", "status"}]});
-        0 when the part is absent or missing.  A check named twice counts once (its first row)."""
-        if not result_part or result_part.get("verdict") == "missing":
-            return 0.0
-        marks = self.parts.get(part, {})
-        seen = {}
-        for check in result_part.get("checks") or ():
+        """Marks of one part from its --json entry ({"verdict", "checks": [{"name", "status",
+        "cause"}], "table"}); 0 when the part is absent or missing.  A check named twice counts
+        once (its first row)."""
+        return sum(m for _, m, _ in self.part_breakdown(part, result_part))
+
+    def part_breakdown(self, part: str, result_part: Optional[dict]) -> List[Tuple[str, float, float]]:
+        """[(entry, marks earned, marks)] of one part, in rubric order: each check's, and the
+        table's groups as "DH table: frames", "DH table: joints", "DH table: links".  With
+        ``rodrigues: also_classical``, a q4_rodrigues check whose cause is the classical
+        Rodrigues parameters earns its marks, and so does "half turns" when another check has
+        that cause (tan(theta/2) is infinite at a half turn: no classical answer exists)."""
+        present = bool(result_part) and result_part.get("verdict") != "missing"
+        seen: Dict[str, Tuple[str, str]] = {}
+        for check in (result_part.get("checks") or ()) if present else ():
             if isinstance(check, dict) and check.get("name") not in seen:
-                seen[check.get("name")] = str(check.get("status", "")).lower()
-        return sum(cm.earned(seen.get(name, "")) for name, cm in marks.items())
+                seen[check.get("name")] = (str(check.get("status", "")).lower(), str(check.get("cause") or ""))
+        classical = part == "q4_rodrigues" and self.rodrigues == "also_classical" and \
+            any(GIBBS in cause.split("; or ") for _, cause in seen.values())
+        out = []
+        for name, cm in self.parts.get(part, {}).items():
+            status, cause = seen.get(name, ("", ""))
+            if classical and status == "fail" and (GIBBS in cause.split("; or ") or name == "half turns"):
+                status = "pass"
+            out.append((name, cm.earned(status) if present else 0.0, cm.marks))
+        table = self.tables.get(part)
+        if table is not None:
+            got = table.earned(seen.get(table.check, ("", ""))[0], feedback.part_table(result_part)) \
+                if present else {}
+            links = sum(m for _, m in table.links)
+            for group, marks in (("frames", table.frames), ("joints", table.joints), ("links", links)):
+                if marks:
+                    out.append(("DH table: " + group, got.get(group, 0.0), marks))
+        return out
 
     @property
     def layout_digest(self) -> str:
@@ -164,6 +265,35 @@ def _check_marks(value, where: str) -> CheckMarks:
             raise ValueError("%s.advice: expected a fraction from 0 to 1, got %r" % (where, advice))
         return CheckMarks(_number(value["marks"], where + ".marks"), float(advice))
     return CheckMarks(_number(value, where))
+
+
+def _table_marks(part: str, value, where: str) -> TableMarks:
+    if part not in TABLE_CHECKS:
+        raise ValueError("%s: only the Q5 parts (q5b, q5d) have a DH table" % where)
+    if not isinstance(value, dict) or not value:
+        raise ValueError("%s: expected {check: ..., frames: N, joints: N, links: N or {a: N, alpha: N, d: N, "
+                         "theta: N}}, got %r" % (where, value))
+    extra = set(value) - set(_TABLE_KEYS)
+    if extra:
+        raise ValueError("%s: unknown key %s (%s)" % (where, ", ".join(sorted(map(str, extra))), ", ".join(_TABLE_KEYS)))
+    check = value.get("check", TABLE_CHECKS[part])
+    levels = [c for c in KNOWN_CHECKS[part] if c.endswith(("(a)", "(b)"))]
+    if check not in levels:
+        raise ValueError("%s.check: expected a level check of the checker's %s part (%s), got %r"
+                         % (where, part, " or ".join(levels), check))
+    links_in = value.get("links", 0)
+    if isinstance(links_in, dict):
+        bad = set(links_in) - set(feedback.LINK_PARAMS)
+        if bad or not links_in:
+            raise ValueError("%s.links: expected marks of the parameters %s, got the keys %s"
+                             % (where, ", ".join(feedback.LINK_PARAMS), ", ".join(sorted(map(str, links_in))) or "none"))
+        links = tuple((p, _number(links_in[p], "%s.links.%s" % (where, p))) for p in feedback.LINK_PARAMS
+                      if p in links_in)
+    else:
+        each = _number(links_in, where + ".links") / len(feedback.LINK_PARAMS)
+        links = tuple((p, each) for p in feedback.LINK_PARAMS) if each else ()
+    return TableMarks(check, _number(value.get("frames", 0), where + ".frames"),
+                      _number(value.get("joints", 0), where + ".joints"), links)
 
 
 def _node(part: str, value, where: str) -> NodeSpec:
@@ -197,9 +327,9 @@ def parse_rubric(data, source: str = "", text: str = "") -> Rubric:
         raise ValueError("%s: a rubric is a mapping with schema, nodes and parts" % (source or "rubric"))
     if data.get("schema") != 1:
         raise ValueError("%s: schema must be 1, got %r" % (source or "rubric", data.get("schema")))
-    extra = set(data) - {"schema", "name", "nodes", "parts"}
+    extra = set(data) - {"schema", "name", "nodes", "parts", "rodrigues"}
     if extra:
-        raise ValueError("%s: unknown key %s (schema, name, nodes, parts)"
+        raise ValueError("%s: unknown key %s (schema, name, nodes, parts, rodrigues)"
                          % (source or "rubric", ", ".join(sorted(map(str, extra)))))
     nodes_in = data.get("nodes")
     if not isinstance(nodes_in, dict) or not nodes_in:
@@ -214,6 +344,7 @@ def parse_rubric(data, source: str = "", text: str = "") -> Rubric:
         raise ValueError(_where(source, "parts") + ": expected a mapping of parts to the marks of their checks")
     graded = [p for n in nodes for p in n.parts]
     parts: Dict[str, Dict[str, CheckMarks]] = {}
+    tables: Dict[str, TableMarks] = {}
     warnings = []
     for part, checks in parts_in.items():
         where = _where(source, "parts.%s" % part)
@@ -226,18 +357,28 @@ def parse_rubric(data, source: str = "", text: str = "") -> Rubric:
             raise ValueError("%s: expected a mapping of check names to marks" % where)
         parts[part] = {}
         for name, value in checks.items():
+            if name == "table":
+                tables[part] = _table_marks(part, value, "%s.table" % where)
+                continue
             parts[part][str(name)] = _check_marks(value, "%s.%s" % (where, name))
             if str(name) not in KNOWN_CHECKS[part]:
                 warnings.append("%s.%s: not a check name of the checker's %s part (it earns nothing "
                                 "unless the checker reports it)" % (where, name, part))
+    for part, table in tables.items():
+        if table.check in parts[part]:
+            warnings.append("%s: the check of the table earns marks of its own too (parts.%s.%s)"
+                            % (_where(source, "parts.%s.table" % part), part, table.check))
     for part in graded:
         parts.setdefault(part, {})
-        if not parts[part]:
+        if not parts[part] and part not in tables:
             warnings.append("%s: the part has no marks" % _where(source, "parts.%s" % part))
     name = data.get("name", "")
     if not isinstance(name, str):
         raise ValueError(_where(source, "name") + ": expected text, got %r" % (name,))
-    return Rubric(tuple(nodes), parts, name, source, text, warnings)
+    rodrigues = data.get("rodrigues", RODRIGUES[0])
+    if rodrigues not in RODRIGUES:
+        raise ValueError(_where(source, "rodrigues") + ": expected %s, got %r" % (" or ".join(RODRIGUES), rodrigues))
+    return Rubric(tuple(nodes), parts, name, source, text, warnings, tables, rodrigues)
 
 
 def load_rubric(path: Optional[str] = None) -> Rubric:

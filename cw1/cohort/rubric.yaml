@@ -1,6 +1,9 @@
 # The default rubric of grade_cohort.py (coursework 1 as the 2023-25 template lays it out).
 # Copy it, change it and pass it with --rubric FILE; docs/checking.md ("The rubric") describes it.
 schema: 1
+# "Rodrigues" in Q4: rotation_vector (theta·u, as the course's own solution) or also_classical
+# (tan(theta/2)·u earns the marks too; the feedback still names which one was returned).
+rodrigues: rotation_vector
 name: coursework 1 (template of 2023-25), 100 marks
 
 # Where each part's node is. Keys are the checker's parts of a --run command: q4 (the rotation
@@ -18,6 +21,11 @@ nodes:
 # advice (0 <= F <= 1). Failed, errored or absent checks earn nothing; a missing part earns 0.
 # Only checks the checker always reports earn marks here ("frames for every reading", for one,
 # is a row only when some reading got no frames: its failure shows in the geometry anyway).
+# table (Q5 parts): marks by the DH table the checker reads off the frames. When its check
+# (level (a)) passes, all of them; when it fails, a fifth of frames for each frame published,
+# a fifth of joints for each row driven by its joint turning its way, a fifth of links' marks
+# of a parameter (a, alpha, d, theta offset; a number: shared equally) for each row where it is
+# the reference's; no frames earn nothing (docs/checking.md, "The rubric").
 parts:
   q4_zyx:
     field layout: 2
@@ -41,9 +49,9 @@ parts:
     w < 0: 2
   q5b:
     frames found: 3
-    5b geometry (a): 19
+    table: {check: 5b geometry (a), frames: 4, joints: 5, links: 10}
     5b model (b): {marks: 3, advice: 0}
   q5d:
     frames found: 3
-    5d DH frames (a): 19
+    table: {check: 5d DH frames (a), frames: 4, joints: 5, links: 10}
     5d joint positions (b): {marks: 3, advice: 0}

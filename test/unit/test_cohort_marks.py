@@ -1,8 +1,11 @@
 """cw1.cohort: the rubric, marks, the checker's result, statuses (no ROS, no master)."""
 import json
+import re
 
 import pytest
 
+import result_fixtures as F
+from cw1.checking import feedback
 from cw1.cohort import results, rubric as rb
 from cw1.cohort.rubric import format_marks, load_rubric, parse_text
 
@@ -168,3 +171,128 @@ def test_student_record_round_trip():
         results.StudentRecord.from_json(dict(rec.to_json(), status="great"))
     with pytest.raises(ValueError, match="not a student record"):
         results.StudentRecord.from_json({"schema": 9})
+
+
+# ------------------------------------------------------------------------------------------
+# Q5 by the DH table, "Rodrigues" by the rubric
+# ------------------------------------------------------------------------------------------
+def default_q5b_marks():
+    """The default rubric's q5b numbers: frames found, the table's groups, level (b)."""
+    r = load_rubric()
+    t = r.tables["q5b"]
+    links = dict(t.links)
+    return r, r.parts["q5b"]["frames found"].marks, t, links, r.parts["q5b"]["5b model (b)"].marks
+
+
+def test_default_rubric_marks_q5_by_the_table():
+    r, found, t, links, model = default_q5b_marks()
+    assert r.tables["q5d"] == rb.TableMarks("5d DH frames (a)", t.frames, t.joints, t.links)
+    assert t.check == "5b geometry (a)" and found + t.marks + model == 25 == r.part_total("q5b")
+    assert r.rodrigues == "rotation_vector"
+
+
+@pytest.mark.parametrize("name,literal", [
+    ("right", 25), ("backwards", 17), ("backwards_whole", 17), ("one_length", 21.5),
+    ("backwards_two_lengths", 16), ("modified", 12), ("millimetres", 17), ("no_frames", 0)])
+def test_marks_of_the_table_patterns(name, literal):
+    """Each pattern's marks by hand from the rubric's numbers: a fifth of each group per row."""
+    r, found, t, links, model = default_q5b_marks()
+    fifth = 1 / 5
+    expected = {
+        "right": found + t.marks + model,
+        "backwards": found + t.frames + sum(links.values()),                       # joints 0, (b) advice
+        "backwards_whole": found + t.frames + sum(links.values()),
+        "one_length": found + t.frames + t.joints + sum(links.values()) - fifth * links["d"],
+        "backwards_two_lengths": found + t.frames + sum(links.values()) - fifth * (links["d"] + links["a"]),
+        "modified": found + t.frames + t.joints,                                   # no standard parameters
+        "millimetres": found + t.frames + t.joints + links["alpha"] + links["theta"],
+        "no_frames": 0,
+    }[name]
+    got = r.part_marks("q5b", F.pattern(name))
+    assert got == pytest.approx(expected) and got == pytest.approx(literal)
+    d = F.pattern(name, "q5d")
+    for c in d["checks"]:
+        c["name"] = {"5b geometry (a)": "5d DH frames (a)", "5b model (b)": "5d joint positions (b)"}.get(c["name"],
+                                                                                                       c["name"])
+    assert r.part_marks("q5d", d) == pytest.approx(literal)
+
+
+def test_table_marks_edges():
+    r, found, t, links, model = default_q5b_marks()
+    # the decisive check passing earns every table mark, whatever the table lists
+    part = F.pattern("one_length")
+    part["checks"][1]["status"] = "pass"
+    assert r.part_marks("q5b", part) == found + t.marks
+    # failed with no difference listed: the frames only
+    part = F.pattern("one_length")
+    part["table"]["differences"] = []
+    assert r.part_marks("q5b", part) == pytest.approx(found + t.frames)
+    # an older result without a table: by the check alone
+    part = F.pattern("one_length")
+    del part["table"]
+    assert r.part_marks("q5b", part) == found
+    part["checks"][1]["status"] = "pass"
+    assert r.part_marks("q5b", part) == found + t.marks
+    # a frame not published earns nothing of its row; a reading as degrees takes the joint mark
+    part = F.pattern("one_length")
+    part["table"]["student"][4].update(form="no frames", a=None, alpha=None, d=None, theta=None)
+    part["table"]["differences"].append(F.diff(3, "scale", 0.0174, 1.0, "the reading of arm_joint_3 treated as degrees"))
+    expected = found + 4 * (t.frames + t.joints + sum(links.values())) / 5 - t.joints / 5 - links["d"] / 5
+    assert r.part_marks("q5b", part) == pytest.approx(expected)
+    breakdown = r.part_breakdown("q5b", part)
+    assert [n for n, _, _ in breakdown] == ["frames found", "5b model (b)", "DH table: frames", "DH table: joints",
+                                            "DH table: links"]
+    assert breakdown[3] == ("DH table: joints", pytest.approx(3 * t.joints / 5), t.joints)
+    # a missing part earns nothing
+    assert r.part_breakdown("q5b", dict(F.pattern("right"), verdict="missing"))[2][1] == 0
+
+
+TABLE_RUBRIC = GOOD.replace("q5b: {5b geometry (a): 10, 5b model (b): {marks: 4, advice: 0.5}}",
+                            "q5b: {table: {frames: 1, joints: 2, links: {a: 1, d: 3}}}")
+
+
+def test_a_table_entry_with_its_own_numbers():
+    r = parse_text(TABLE_RUBRIC, "r.yaml")
+    assert "q5b" not in " ".join(r.warnings) and r.part_total("q5b") == 7
+    assert r.tables["q5b"] == rb.TableMarks("5b geometry (a)", 1.0, 2.0, (("a", 1.0), ("d", 3.0)))
+    # one wrong d: 1 + 2 + 1 + 3 * 4/5
+    assert r.part_marks("q5b", F.pattern("one_length")) == pytest.approx(1 + 2 + 1 + 3 * 4 / 5)
+    both = parse_text(GOOD.replace("5b model (b)", "table: {links: 4}, 5b model (b)"), "r.yaml")
+    assert both.warnings[0] == ("r.yaml: parts.q5b.table: the check of the table earns marks of its own too "
+                                "(parts.q5b.5b geometry (a))")
+
+
+@pytest.mark.parametrize("change,message", [
+    (("links: {a: 1, d: 3}", "links: {a: 1, b: 3}"), "parts.q5b.table.links: expected marks of the parameters a, "
+                                                     "alpha, d, theta, got the keys a, b"),
+    (("joints: 2", "joints: -2"), "parts.q5b.table.joints: expected a number of marks >= 0, got -2"),
+    (("frames: 1", "frame: 1"), "parts.q5b.table: unknown key frame (check, frames, joints, links)"),
+    (("table: {", "table: {check: process, "), "parts.q5b.table.check: expected a level check of the checker's q5b "
+                                               "part (5b geometry (a) or 5b model (b)), got 'process'"),
+    (("q4_rotmat: {identity: 1}", "q4_rotmat: {table: {frames: 1}}"), "parts.q4_rotmat.table: only the Q5 parts"),
+    (("schema: 1", "schema: 1\nrodrigues: classical"), "rodrigues: expected rotation_vector or also_classical, "
+                                                      "got 'classical'"),
+    (("table: {frames: 1, joints: 2, links: {a: 1, d: 3}}", "table: 5"), "parts.q5b.table: expected {check"),
+])
+def test_bad_table_entries(change, message):
+    text = TABLE_RUBRIC.replace(*change)
+    assert text != TABLE_RUBRIC
+    with pytest.raises(ValueError, match=re.escape("r.yaml: " + message)):
+        parse_text(text, "r.yaml")
+
+
+@pytest.mark.parametrize("option,marks", [("rotation_vector", 4), ("also_classical", 25)])
+def test_rodrigues_option(option, marks):
+    """tan(theta/2)·u: every category but field layout and identity fails with the classical
+    parameters named; with also_classical they earn their marks (half turns too)."""
+    text = open(rb.DEFAULT_RUBRIC).read().replace("rodrigues: rotation_vector", "rodrigues: " + option)
+    r = parse_text(text)
+    part = F.gibbs_part()
+    assert r.part_marks("q4_rodrigues", part) == marks
+    assert all(r.part_marks(p, F.q4_part(p)) == 25 for p in ("q4_zyx", "q4_rodrigues"))
+    # the feedback still names what was returned
+    assert feedback.main_cause(part) == F.GIBBS
+    # another cause earns nothing with either option; nor does quat2zyx
+    other = F.q4_part("q4_rodrigues", {"random": "fail"}, {"random": "degrees returned where radians are expected"})
+    assert r.part_marks("q4_rodrigues", other) == 17
+    assert r.part_marks("q4_zyx", dict(part, part="q4_zyx")) == 4
