@@ -41,6 +41,7 @@
        templates need to build (roscpp, tf2_eigen, Eigen) -->
   <exec_depend>bubblewrap</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>python3-markdown</exec_depend>
   <exec_depend>eigen</exec_depend>
   <exec_depend>roscpp</exec_depend>
   <exec_depend>tf2_eigen</exec_depend>
