@@ -148,11 +148,18 @@ class GradeCohortTest(unittest.TestCase):
                 report = fh.read()
             for words in e.advice + ([e.why] if e.why else []):
                 self.assertIn(words, report, e.key)
-            # the checker's report names its outputs where the student finds them, not in the work folder
-            checker_report = report.partition("## The checker's report")[2]
-            self.assertNotIn("/cw1_cohort_", checker_report, e.key)
-            if "\nLogs: `" in checker_report:
-                self.assertIn("\nLogs: `logs`", checker_report, e.key)
+            # the report links what stays beside it (the checker's report is not pasted), and the
+            # checker's report names its outputs where the student finds them, not in the work folder
+            self.assertNotIn("/cw1_cohort_", report, e.key)
+            self.assertNotIn("# Coursework 1 check", report, e.key)
+            kept = os.path.join(out, e.key, "logs", "checker_report.md")
+            if os.path.isfile(kept):
+                self.assertIn("](logs/checker_report.md)", report, e.key)
+                with open(kept) as fh:
+                    checker_report = fh.read()
+                self.assertNotIn("/cw1_cohort_", checker_report, e.key)
+                if "\nLogs: `" in checker_report:
+                    self.assertIn("\nLogs: `logs`", checker_report, e.key)
         return rows
 
     # ------------------------------------------------------------------- the real checker
