@@ -1,7 +1,8 @@
 """The checker's ``--json`` result (schema 1) and the grader's record of one student (no ROS).
 
 :func:`parse_result` validates what the grader reads of the checker's result and keeps the rest
-(extra keys are ignored, so a newer checker that adds keys is still read);
+(extra keys are ignored, so a newer checker that adds keys is still read; a Q5 part's ``"table"``,
+the DH table read off the frames, is read tolerantly by :meth:`CheckerResult.table`);
 :class:`StudentRecord` is ``OUT/<student>/student.json``, what the grader knows of one student
 (intake, build, check, status), from which the gradebook, the reports and the summary are made;
 :func:`decide_status` is the rule for the gradebook's status column.
@@ -11,6 +12,8 @@ from __future__ import annotations
 import json
 from dataclasses import asdict, dataclass, field
 from typing import Dict, List, Optional
+
+from cw1.checking.feedback import DHTable, read_table
 
 __all__ = ["RESULT_SCHEMA", "RECORD_SCHEMA", "STATUSES", "PART_STATES", "CheckerResult", "parse_result",
            "read_result", "StudentRecord", "decide_status", "read_json"]
@@ -35,6 +38,12 @@ class CheckerResult:
     processes: List[dict]
     errors: List[str]
     checker_version: str = ""
+
+    def table(self, part: str) -> Optional[DHTable]:
+        """The DH table of a part (:func:`cw1.checking.feedback.read_table`), or None: no such
+        part, no table (no frames, an older result) or one that cannot be read."""
+        entry = self.parts.get(part)
+        return read_table(entry.get("table")) if entry else None
 
 
 def parse_result(obj) -> CheckerResult:
@@ -61,6 +70,8 @@ def parse_result(obj) -> CheckerResult:
         if not isinstance(checks, list) or not all(isinstance(c, dict) and isinstance(c.get("name"), str)
                                                    for c in checks):
             raise ValueError("the checker's result: part %s has checks without names" % part["part"])
+        if "table" in part and not isinstance(part["table"], dict):
+            part = {k: v for k, v in part.items() if k != "table"}     # unusable: as an older result
         parts.setdefault(part["part"], part)
     processes = [p for p in obj.get("processes", []) or [] if isinstance(p, dict)]
     errors = [str(e) for e in obj.get("errors", []) or []]

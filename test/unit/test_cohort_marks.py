@@ -296,3 +296,12 @@ def test_rodrigues_option(option, marks):
     other = F.q4_part("q4_rodrigues", {"random": "fail"}, {"random": "degrees returned where radians are expected"})
     assert r.part_marks("q4_rodrigues", other) == 17
     assert r.part_marks("q4_zyx", dict(part, part="q4_zyx")) == 4
+
+
+def test_result_tables_are_read_tolerantly():
+    parts = [F.pattern("one_length"), dict(F.pattern("right"), part="q5d", table="garbled"), F.q4_part("q4_zyx")]
+    res = results.parse_result(F.result(parts))
+    assert [(r.row, r.d) for r in res.table("q5b").student][:1] == [(1, 0.075)]
+    assert [(d.row, d.param) for d in res.table("q5b").differences] == [(1, "d")]
+    assert res.table("q5d") is None and "table" not in res.parts["q5d"]   # read as an older result
+    assert res.table("q4_zyx") is None and res.table("q4_rotmat") is None
