@@ -370,7 +370,8 @@ def _row(j, T, Q, absolute, unit) -> Row:
             break
     if best is not None:
         other_side = "modified" if best.convention == "standard" else "standard"
-        both = _score(_fit(T, _theta(Q, best.joints, best.signs, best.scale), other_side)[1]) <= 1.0
+        theta = _theta(Q, best.joints, best.signs, best.scale)
+        both = any(_score(_fit(T, sign * theta, other_side)[1]) <= 1.0 for sign in (1.0, -1.0))
         if not best.joints:
             form = "fixed"
         elif unit != 1.0:

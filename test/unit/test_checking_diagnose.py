@@ -1,0 +1,313 @@
+"""Tests of cw1.checking.diagnose and of the Q5 causes: the identified table against the nearest
+table level (a) accepts, every mistake named, right tables none.
+
+Frames come from PyKDL (an independent forward kinematics, see test_checking_identify.py) at the
+readings the checker sends; the tables are typed in here: the coursework figure's (5b) and the
+one hand-derived from the course URDF (5d, as in test_checking_q5.py), with the mistakes real
+submissions show, several at once.
+"""
+import math
+import pathlib
+
+import numpy as np
+import pytest
+
+PyKDL = pytest.importorskip("PyKDL")
+
+from cw1 import checking as ck  # noqa: E402
+from cw1.checking.diagnose import _cost, _nearest, _settle_free, _slides, family_5b, family_5d  # noqa: E402
+
+PI = math.pi
+REPO_XACRO = pathlib.Path(__file__).resolve().parents[2] / "urdf" / "youbot_arm.urdf.xacro"
+FIG = dict(a=[0, 0.155, 0.135, 0, 0], alpha=[-PI / 2, 0, 0, -PI / 2, 0], d=[0.147, 0, 0, 0, 0.218],
+           theta=[0, -PI / 2, 0, -PI / 2, 0])
+# the 5d table derived by hand from the URDF's joint origins (models.YOUBOT_5D's numbers)
+URDF = dict(a=[0.033, 0.155, 0.135, 0.002, 0], alpha=[-PI / 2, 0, 0, -PI / 2, 0], d=[0.145, 0, 0, 0, 0.185],
+            theta=np.radians([170, -155, 146, 167.5, -12.5]).tolist())
+URDF_SIGNS = (-1, 1, 1, 1, -1)
+
+
+def numpy_frame(f) -> np.ndarray:
+    T = np.eye(4)
+    for i in range(3):
+        for k in range(3):
+            T[i, k] = f.M[i, k]
+        T[i, 3] = f.p[i]
+    return T
+
+
+def kdl_frames(links):
+    T = PyKDL.Frame.Identity()
+    out = []
+    for link in links:
+        T = T * link
+        out.append(numpy_frame(T))
+    return np.array(out)
+
+
+def table_frames(table, q, craig=False, signs=(1,) * 5, scale=1.0):
+    make = PyKDL.Frame.DH_Craig1989 if craig else PyKDL.Frame.DH
+    return kdl_frames([make(table["a"][i], table["alpha"][i], table["d"][i], table["theta"][i] + signs[i] * scale * q[i])
+                       for i in range(5)])
+
+
+def edit(table, **changes):
+    """A copy of table with entries changed: edit(FIG, d={0: 0.075})."""
+    out = {k: list(v) for k, v in table.items()}
+    for key, values in changes.items():
+        for i, v in values.items():
+            out[key][i] = v
+    return out
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return ck.reference_arm(str(REPO_XACRO))
+
+
+@pytest.fixture(scope="module")
+def readings(arm):
+    return ck.kinematics_readings(arm.chain.lower, arm.chain.upper, seed=3, arm=arm)
+
+
+def observe(readings, frames):
+    return [(lb, q, frames(q)) for lb, q in readings]
+
+
+def causes(kind, obs, arm):
+    """(level (a) failed, the causes named, the --json table)."""
+    failed = ck.level_a_failed(kind, obs, arm)
+    notes, table = ck.frames_diagnosis(kind, obs, arm)
+    assert notes == ck.diagnose_frames(kind, obs, arm)
+    return failed, notes, table
+
+
+# ------------------------------------------------------------------------------------------
+# the families are what level (a) accepts
+# ------------------------------------------------------------------------------------------
+def member_table(member):
+    return {"a": [r.a for r in member], "alpha": [r.alpha for r in member], "d": [r.d for r in member],
+            "theta": [r.theta for r in member]}, tuple(r.sign for r in member)
+
+
+def test_every_5b_family_member_passes_level_a(readings, arm):
+    rng = np.random.default_rng(5)
+    members = family_5b()
+    assert len(members) == 64
+    first, signs = member_table(members[0])
+    assert signs == (1,) * 5 and all(first[k] == pytest.approx(FIG[k], abs=1e-12) for k in FIG)
+    for member in members:
+        table, signs = member_table(member)
+        table["theta"][0] = rng.uniform(-PI, PI)                 # theta1 free: a turn of the whole arm
+        table["theta"][4] = rng.uniform(-PI, PI)                 # theta5 free: x5
+        obs = observe(readings[::2], lambda q: table_frames(table, q, signs=signs))
+        assert not ck.level_a_failed("5b", obs, arm), member
+    # and what is left out is not accepted: theta3 = pi, d5 of the wrong sign for alpha4, theta2 without alpha1
+    for wrong in (edit(FIG, theta={2: PI}), edit(FIG, alpha={3: PI / 2}), edit(FIG, theta={1: PI / 2})):
+        assert ck.level_a_failed("5b", observe(readings[::2], lambda q: table_frames(wrong, q)), arm)
+
+
+def test_a_sample_of_the_5d_family_passes_level_a(readings, arm):
+    rng = np.random.default_rng(6)
+    members = family_5d(arm.model)
+    assert len(members) == 512
+    for k in [0] + rng.choice(len(members), 24, replace=False).tolist():
+        table, signs = member_table(members[k])
+        table["d"][4] = rng.uniform(-0.2, 0.3)                              # frame 5 anywhere on joint 5's axis
+        table["theta"][4] = rng.uniform(-PI, PI)
+        delta = rng.uniform(-0.05, 0.05)                                    # frame 2 slid along joints 2-4's parallel axes
+        table["d"][1] += delta * math.cos(table["alpha"][1])
+        table["d"][2] -= delta
+        obs = observe(readings[::2], lambda q: table_frames(table, q, signs=signs))
+        assert not ck.level_a_failed("5d", obs, arm), (k, table, signs)
+
+
+def test_the_5d_reference_member_is_the_urdf_table(arm):
+    table, signs = member_table(family_5d(arm.model)[0])
+    assert signs == URDF_SIGNS
+    for key in ("a", "alpha", "d"):
+        assert table[key] == pytest.approx(URDF[key], abs=1e-9)
+    assert [math.remainder(x - y, 2 * PI) for x, y in zip(table["theta"], URDF["theta"])] == pytest.approx([0] * 5, abs=1e-9)
+
+
+def test_5d_nearest_by_frames_equals_the_search_over_the_whole_family(readings, arm):
+    rng = np.random.default_rng(7)
+    family = family_5d(arm.model)
+    for _ in range(6):
+        table = edit(URDF, d={0: rng.choice([0.145, 0.147])}, a={3: rng.choice([0.002, 0.0])})
+        signs = tuple(int(s) for s in np.array(URDF_SIGNS) * rng.choice([-1, 1], 5))
+        found = ck.identify_table(observe(readings, lambda q: table_frames(table, q, signs=signs)))
+        fast = ck.diagnose_table("5d", found, arm.model).reference
+        best = min(_cost(found.rows, _slides(found.rows, _settle_free(found.rows, m))) for m in family)
+        assert _cost(found.rows, fast) == best
+        assert _cost(found.rows, _nearest(found.rows, [_slides(found.rows, _settle_free(found.rows, m))
+                                                       for m in family])) == best
+
+
+# ------------------------------------------------------------------------------------------
+# right tables: no cause
+# ------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("name, table", [
+    ("the figure", FIG),
+    ("the other twist sign at joint 1", edit(FIG, alpha={0: PI / 2}, theta={1: PI / 2})),
+    ("alpha2 = alpha3 = pi", edit(FIG, alpha={1: PI, 2: PI})),
+    ("alpha5 = pi", edit(FIG, alpha={4: PI})),
+    ("alpha4 = +90 deg with d5 < 0", edit(FIG, alpha={3: PI / 2}, d={4: -0.218})),
+    ("a theta1 offset", edit(FIG, theta={0: PI / 2})),
+    ("x5 turned", edit(FIG, theta={4: 1.0})),
+])
+def test_right_5b_tables_get_no_cause(readings, arm, name, table):
+    failed, notes, js = causes("5b", observe(readings, lambda q: table_frames(table, q)), arm)
+    assert not failed
+    assert js["differences"] == []
+    if name == "a theta1 offset":
+        assert notes == ["at q1 = 0 the arm's plane is at azimuth 90 deg, the model's at 0 deg (a theta1 offset of 90 deg)"]
+    else:
+        assert notes == []
+
+
+@pytest.mark.parametrize("name, table, signs", [
+    ("the URDF table", URDF, URDF_SIGNS),
+    ("frame 5 at arm_link_5", edit(URDF, d={4: 0.130}), URDF_SIGNS),
+    ("x5 turned", edit(URDF, theta={4: 0.3}), URDF_SIGNS),
+    ("x2 reversed", edit(URDF, a={1: -0.155}, theta={1: URDF["theta"][1] + PI, 2: URDF["theta"][2] + PI}), URDF_SIGNS),
+    ("z4 reversed", edit(URDF, alpha={3: PI / 2}, theta={4: -URDF["theta"][4]}, d={4: -0.185}), (-1, 1, 1, 1, 1)),
+])
+def test_right_5d_tables_get_no_cause(readings, arm, name, table, signs):
+    failed, notes, js = causes("5d", observe(readings, lambda q: table_frames(table, q, signs=signs)), arm)
+    assert not failed and notes == [] and js["differences"] == []
+
+
+# ------------------------------------------------------------------------------------------
+# several mistakes at once
+# ------------------------------------------------------------------------------------------
+def test_5b_every_joint_backwards_with_d1_and_d5_wrong(readings, arm):
+    table = edit(FIG, d={0: 0.075, 4: 0.2})
+    failed, notes, js = causes("5b", observe(readings, lambda q: table_frames(table, q, signs=(-1,) * 5)), arm)
+    assert failed
+    assert notes == ["every joint turns the other way: θi − qi (polarity: the frames follow arm_joint_1 .. "
+                     "arm_joint_5 turned the other way)",
+                     "d1 = 0.075 m; the figure's is 0.147 m", "d5 = 0.2 m; the figure's is 0.218 m"]
+    diffs = {(d["row"], d["param"]): d for d in js["differences"]}
+    assert set(diffs) == {(i, "sign") for i in range(1, 6)} | {(1, "d"), (5, "d")}
+    assert diffs[(1, "d")]["student"] == pytest.approx(0.075) and diffs[(1, "d")]["reference"] == pytest.approx(0.147)
+    assert diffs[(3, "sign")] == {"row": 3, "param": "sign", "student": -1, "reference": 1,
+                                  "words": "arm_joint_3 turns the other way: θ3 - q3"}
+
+
+def test_5b_a_sixth_row_shifting_the_readings_and_millimetres(readings, arm):
+    # a base row Rz(q[0]) Tz(72 mm) before the figure's rows, each row i fed position[i] of the
+    # joint state (arm joints, then the gripper), every length in millimetres
+    def frames(q):
+        position = list(q) + [0.0113, 0.0071]
+        rows = [(0, 0, 72.0, 0.0), (0, -PI / 2, 75.0, 0.0), (155.0, 0, 0, -PI / 2), (135.0, 0, 0, 0.0),
+                (0, -PI / 2, 0, -PI / 2), (0, 0, 218.0, 0.0)]
+        links = [PyKDL.Frame.DH(a, al, d, th + position[i]) for i, (a, al, d, th) in enumerate(rows)]
+        return kdl_frames([links[0] * links[1]] + links[2:])
+    failed, notes, js = causes("5b", observe(readings, frames), arm)
+    assert failed
+    assert notes == ["lengths in millimetres: the frames' origins are 1000 times the arm's (tf lengths are metres)",
+                     "frame 1 turns with arm_joint_1 and arm_joint_2 together; frame 2 turns with arm_joint_3; "
+                     "frame 3 turns with arm_joint_4; frame 4 turns with arm_joint_5; frame 5 turns with no arm "
+                     "joint: the readings are indexed by the table's row (a table with more rows than the arm has "
+                     "joints)"]
+    student = js["student"]
+    assert [r["joint"] for r in student] == ["several", "arm_joint_3", "arm_joint_4", "arm_joint_5", None]
+    assert [r["form"] for r in student] == ["millimetres"] * 4 + ["fixed"]
+    assert student[0]["d"] == pytest.approx(0.147) and student[1]["a"] == pytest.approx(0.155)
+
+
+def test_5b_modified_dh_frames(readings, arm):
+    failed, notes, js = causes("5b", observe(readings, lambda q: table_frames(FIG, q, craig=True)), arm)
+    assert failed
+    assert notes == ["modified (Craig) DH frames; the question asks for standard DH (A_i = Rz(θi)·Tz(di)·Tx(ai)·Rx(αi))"]
+    assert [r["form"] for r in js["student"]] == ["modified"] * 4 + ["standard"]
+    assert {d["row"] for d in js["differences"]} == {1, 2, 3, 4}
+
+
+def test_5b_degrees_and_a_wrong_length(readings, arm):
+    table = edit(FIG, a={2: 0.153})
+    failed, notes, _ = causes("5b", observe(readings, lambda q: table_frames(table, q, scale=PI / 180)), arm)
+    assert failed
+    assert notes == ["joint readings treated as degrees (converted with radians())",
+                     "a3 = 0.153 m; the figure's is 0.135 m"]
+
+
+def test_5b_frames_without_rotation_and_d5_wrong(readings, arm):
+    table = edit(FIG, d={4: 0.2})
+
+    def frames(q):
+        F = table_frames(table, q)
+        F[:3, :3, :3] = np.eye(3)
+        return F
+    failed, notes, _ = causes("5b", observe(readings, frames), arm)
+    assert failed
+    assert notes == ["frames published without rotation (identity quaternions): frames 1, 2, 3",
+                     "d5 = 0.2 m; the figure's is 0.218 m"]
+
+
+def test_5b_a_wrong_offset_and_one_joint_backwards(readings, arm):
+    table = edit(FIG, theta={2: 0.3})
+    failed, notes, _ = causes("5b", observe(readings, lambda q: table_frames(table, q, signs=(1, 1, 1, -1, 1))), arm)
+    assert failed
+    assert notes == ["polarity: the frames follow arm_joint_4 turned the other way",
+                     "θ3 offset = 0.3 rad (17.19 deg); the figure's is 0 rad (0 deg) (θ3 = offset + q3)"]
+
+
+def test_5d_a4_zero_and_a1_wrong(readings, arm):
+    table = edit(URDF, a={3: 0.0, 0: 0.024})
+    failed, notes, js = causes("5d", observe(readings, lambda q: table_frames(table, q, signs=URDF_SIGNS)), arm)
+    assert failed
+    assert notes == ["a1 = 0.024 m; in the URDF joint 2's axis is 0.033 m off joint 1's line",
+                     "a4 = 0 m; in the URDF joint 5's axis is 0.002 m off joint 4's line"]
+    assert not any("d5" in n for n in notes)
+
+
+def test_5d_a4_zero_alone(readings, arm):
+    table = edit(URDF, a={3: 0.0})
+    failed, notes, _ = causes("5d", observe(readings, lambda q: table_frames(table, q, signs=URDF_SIGNS)), arm)
+    assert failed and notes == ["a4 = 0 m; in the URDF joint 5's axis is 0.002 m off joint 4's line"]
+
+
+def test_5d_the_seed_table(readings, arm):
+    # d1 = 0.147, d5 = 0.218 and no polarity: d5 puts frame 5 on joint 5's axis, which level (a) accepts
+    table = edit(URDF, d={0: 0.147, 4: 0.218})
+    failed, notes, _ = causes("5d", observe(readings, lambda q: table_frames(table, q)), arm)
+    assert failed
+    assert notes == ["polarity: the frames follow arm_joint_1 and arm_joint_5 turned the other way "
+                     "(in the URDF joints 1 and 5 turn about -z)",
+                     "d1 = 0.147 m; in the URDF the axis of arm_joint_2 is 0.145 m above base_link"]
+
+
+def test_5d_every_joint_backwards_and_a_wrong_length(readings, arm):
+    table = edit(URDF, a={1: 0.150})
+    signs = tuple(-s for s in URDF_SIGNS)
+    failed, notes, _ = causes("5d", observe(readings, lambda q: table_frames(table, q, signs=signs)), arm)
+    assert failed
+    assert notes[0].startswith("every joint turns the other way: θi − qi")
+    assert notes[1:] == ["a2 = 0.15 m; in the URDF joint 3's axis is 0.155 m off joint 2's line"]
+
+
+def test_5d_modified_dh_and_millimetres(readings, arm):
+    mm = edit(URDF, a={i: v * 1000 for i, v in enumerate(URDF["a"])}, d={i: v * 1000 for i, v in enumerate(URDF["d"])})
+    failed, notes, _ = causes("5d", observe(readings, lambda q: table_frames(mm, q, craig=True, signs=URDF_SIGNS)), arm)
+    assert failed
+    assert notes[:2] == ["lengths in millimetres: the frames' origins are 1000 times the arm's (tf lengths are metres)",
+                         "modified (Craig) DH frames; the question asks for standard DH (A_i = Rz(θi)·Tz(di)·Tx(ai)·Rx(αi))"]
+
+
+def test_diagnose_table_errors(arm):
+    found = ck.identify_table([("r", np.zeros(5), np.array([np.eye(4)] * 5))])
+    with pytest.raises(ValueError, match="needs the reference model"):
+        ck.diagnose_table("5d", found)
+    with pytest.raises(ValueError, match="expected '5b' or '5d'"):
+        ck.diagnose_table("5c", found)
+    assert ck.table_json(None, None) is None
+    assert ck.frames_diagnosis("5b", [("r", np.zeros(5), None)]) == ([], None)
+
+
+def test_part_json_has_the_table_only_for_q5_parts():
+    table = {"student": [], "reference": [], "differences": []}
+    assert ck.PartResult("q5b", True, ["A1"], [], table=table).to_json()["table"] is table
+    assert "table" not in ck.PartResult("q5d", True, ["A1"], []).to_json()
+    assert "table" not in ck.PartResult("q4_zyx", True, ["/quat2zyx"], [], table=table).to_json()
