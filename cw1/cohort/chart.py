@@ -70,7 +70,7 @@ def write_chart(summary: Summary, path: str, title: str = "Cohort"):
         ax.barh(ys, passed, color=PASSED_COLOUR, label="passed")
         ax.barh(ys, advice, left=passed, color=ADVICE_COLOUR, label="advice (no failure)")
         ax.barh(ys, failed, left=[a + v for a, v in zip(passed, advice)], color=FAILED_COLOUR,
-                label="failed or not checked")
+                label="failed (or errored)")
         ax.set_yticks(ys)
         ax.set_yticklabels(["\n".join(lines) for lines in rate_labels], fontsize=6.5)
         ax.set_ylim(0, y)
