@@ -782,13 +782,20 @@ def describe_failures(service: str, failing: Sequence[Tuple[Sequence[float], obj
         text = best if top == n else "%s (%d of %d wrong cases)" % (best, top, n)
         rest = "; ".join(w for w in hang if w != best)
         return (text + ("; " + rest if rest else "")), notes
-    numeric = [(v, a) for v, a, _ in failing if not isinstance(a, str)]
+    numeric = [(v, a) for (v, a, _), f in zip(failing, found) if not isinstance(a, str) and not f]
+    if not numeric:
+        numeric = [(v, a) for v, a, _ in failing if not isinstance(a, str)]
     if not numeric:
         return "; ".join(hang) or notes[0], notes
     value, answer = numeric[0]
     text = ("answers that are no simple change of the right ones (order, signs, scale, the inverse, one "
             "answer for all): for %s the answer is %s, the right one %s"
             % (format_numbers(value), format_numbers(answer), format_numbers(_expected_answer(service, value))))
+    top = max((c for w, c in counts.items() if w not in hang), default=0)
+    if top >= 2:            # a change that explains some of the cases: named first, with how many
+        rank = ranking or {}
+        best = min((w for w in counts if counts[w] == top and w not in hang), key=lambda w: -rank.get(w, 0))
+        text = "%s (%d of %d wrong cases); the others are %s" % (best, top, n, text)
     if hang:
         text += "; " + "; ".join(hang)
     return text, notes

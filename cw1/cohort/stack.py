@@ -14,6 +14,12 @@ The node of a part (:func:`find_node`), in this order:
 
 A program is a Python file directly in ``src/`` or ``scripts/`` (``*.py`` or a Python ``#!``
 line; not ``__init__.py`` or ``setup.py``) or a C++ executable target.
+
+When the chosen program ends before its part appears, the checker tries the part's other
+candidates (:func:`alternatives`), one at a time, in the order of :func:`candidates`: the
+template's file, a C++ target of the template's name, the programs with the part's tag, then
+those that carry no other part's tag (C++ targets before Python files in each group): a 2019
+submission's compiled Q4 node beside a Python 2 leftover ``cw1q4_node.py`` is graded.
 """
 from __future__ import annotations
 
@@ -23,7 +29,7 @@ from dataclasses import dataclass
 from typing import Dict, List, Optional, Tuple
 
 __all__ = ["Package", "Node", "find_packages", "select_packages", "programs", "find_node", "package_name",
-           "SKIP_DIRS", "is_python_file", "uses_cpp"]
+           "candidates", "alternatives", "MAX_ALTERNATIVES", "SKIP_DIRS", "is_python_file", "uses_cpp"]
 
 #: Folders never searched for packages (build results, macOS metadata).
 SKIP_DIRS = ("build", "devel", "install", "__MACOSX", "__pycache__", "node_modules")
@@ -33,6 +39,8 @@ _EXE = re.compile(r"\badd_executable\s*\(\s*([A-Za-z0-9_${}.+-]+)", re.IGNORECAS
 _PROJECT = re.compile(r"\bproject\s*\(\s*([A-Za-z0-9_.+-]+)", re.IGNORECASE)
 _CPP_SUFFIXES = (".cpp", ".cc", ".cxx", ".c++")
 _TAGS = {"q4": "q4", "q5b": "5b", "q5d": "5d"}
+#: Most other programs tried for a part after the chosen one ended.
+MAX_ALTERNATIVES = 3
 
 
 @dataclass(frozen=True)
@@ -180,25 +188,47 @@ def find_node(pkg_dir: str, package: str, file: str, part: str) -> Tuple[Optiona
     file: the template's program name without ``.py`` (``cw1q4_node``); part: the checker's
     part key (``q4``, ``q5b``, ``q5d``), whose tag picks among several programs.
     """
-    for sub in ("src", "scripts"):
-        for name in (file + ".py",) + ((file,) if sub == "scripts" else ()):
-            if os.path.isfile(os.path.join(pkg_dir, sub, name)):
-                return Node(package, name, "python", "%s/%s" % (sub, name), "template"), ""
+    found = candidates(pkg_dir, package, file, part)
+    if found and found[0].how in ("template", "cpp"):
+        return found[0], ""
+    tagged = [n for n in found if n.how == "tag"]
+    untagged = [n for n in found if n.how == "only"]
+    if len(tagged) == 1 or (not tagged and len(untagged) == 1):
+        return (tagged or untagged)[0], ""
     progs = programs(pkg_dir)
-    cpp = [p for p in progs if p[1] == "cpp" and p[0] == file]
-    if cpp:
-        return Node(package, file, "cpp", file, "cpp"), ""
-    tag = _TAGS.get(part, part)
-    tagged = [p for p in progs if tag in p[0].lower()]
-    if len(tagged) == 1:
-        name, kind, path = tagged[0]
-        return Node(package, name, kind, path, "tag"), ""
-    others = [t for k, t in _TAGS.items() if k != part]
-    untagged = [p for p in progs if not any(t in p[0].lower() for t in others)]
-    if len(untagged) == 1:
-        name, kind, path = untagged[0]
-        return Node(package, name, kind, path, "only"), ""
     if not progs:
         return None, "%s has no %s.py (in src/ or scripts/) and no other program" % (package, file)
     return None, ("%s has no %s.py and %d programs (%s): name the one for %s %s.py"
                   % (package, file, len(progs), ", ".join(p[2] for p in progs), part, file))
+
+
+def candidates(pkg_dir: str, package: str, file: str, part: str) -> List[Node]:
+    """Every program of a package folder that may answer a part, most likely first.
+
+    The order: the template's file (``how`` "template"); a C++ target of the template's name
+    ("cpp"); the programs whose name carries the part's tag ("tag"); the programs that carry no
+    other part's tag ("only"); C++ targets before Python files within a group, each group in
+    the order of :func:`programs`.  Arguments as :func:`find_node`.
+    """
+    out: List[Node] = []
+    for sub in ("src", "scripts"):
+        for name in (file + ".py",) + ((file,) if sub == "scripts" else ()):
+            if os.path.isfile(os.path.join(pkg_dir, sub, name)):
+                out.append(Node(package, name, "python", "%s/%s" % (sub, name), "template"))
+    progs = programs(pkg_dir)
+    out += [Node(package, file, "cpp", file, "cpp") for p in progs if p[1] == "cpp" and p[0] == file][:1]
+    tag = _TAGS.get(part, part)
+    others = [t for k, t in _TAGS.items() if k != part]
+    tagged = [p for p in progs if tag in p[0].lower()]
+    untagged = [p for p in progs if tag not in p[0].lower() and not any(t in p[0].lower() for t in others)]
+    for how, group in (("tag", tagged), ("only", untagged)):
+        for name, kind, path in sorted(group, key=lambda p: p[1] != "cpp"):
+            if not any(n.program == name for n in out):
+                out.append(Node(package, name, kind, path, how))
+    return out
+
+
+def alternatives(pkg_dir: str, chosen: Node, file: str, part: str, limit: int = MAX_ALTERNATIVES) -> List[Node]:
+    """The programs to try, in order, when ``chosen`` (:func:`find_node`'s) ends before its
+    part appears: the other :func:`candidates`, at most ``limit``."""
+    return [n for n in candidates(pkg_dir, chosen.package, file, part) if n.program != chosen.program][:limit]

@@ -241,6 +241,38 @@ class CheckSubmissionsTest(unittest.TestCase):
             self.assert_part(parts, "q5d", "missing", {"frames found": "fail", "process": "fail"},
                              {"process": ["asks for 'python'", "#!/usr/bin/env python3"]})
 
+    def test_a_node_that_dies_is_followed_by_the_other_program(self):
+        """A Python 2 leftover dies at once: the --fallback program is graded, and the report says
+        which program and why the first one was not; its hang at the identity is named with the
+        timeout.  When the fallback dies too, the part is missing with both errors."""
+        rc, parts, data = self.check((Q4 % "cw1q4_node_py2",), options=("--fallback", Q4 % "cw1q4_node_hang_identity"))
+        self.assertEqual(rc, 1, self.out)
+        program = {"program": ["graded rosrun cw1q4 cw1q4_node_hang_identity.py",
+                               "rosrun cw1q4 cw1q4_node_py2.py (exit status 1) ended before the part appeared",
+                               "SyntaxError", "cw1q4_node_py2.py line 4"]}
+        self.assert_part(parts, "q4_zyx", "fail", {"program": "advice", "identity": "fail"},
+                         dict(program, identity=["no answer within 5 s: the service hangs"]))
+        self.assert_part(parts, "q4_rodrigues", "pass", {"program": "advice"}, program)
+        self.assertEqual([(p["command"], p["exit"]) for p in data["processes"]],
+                         [("rosrun cw1q4 cw1q4_node_py2.py", 1), ("rosrun cw1q4 cw1q4_node_hang_identity.py", None)])
+        self.assertIn("graded rosrun cw1q4 cw1q4_node_hang_identity.py", self.out)
+        rc, parts, data = self.check((Q4 % "cw1q4_node_py2",), options=("--fallback", Q4 % "cw1q4_node_py2"))
+        got = self.assert_part(parts, "q4_zyx", "missing", {"service": "fail", "process": "fail"},
+                               {"service": ["SyntaxError"], "process": ["SyntaxError", "cw1q4_node_py2.py line 4"]})
+        self.assertEqual([p["exit"] for p in data["processes"]], [1, 1])
+        self.assertTrue(all(c["cause"] for c in got.values()), self.out)
+
+    def test_rotmat2quat_nan_at_the_identity_and_wrong_elsewhere_both_named(self):
+        rc, parts, _ = self.check((Q4 % "cw1q4_node_axis_angle",), stack="rows_layout", options=("--rotmat",))
+        self.assertEqual(rc, 1, self.out)
+        got = self.assert_part(parts, "q4_rotmat", "fail", words={
+            "identity": ["NaN at the identity, where the axis is 0/0"],
+            "random": ["the right quaternion in (w, x, y, z) order, where (x, y, z, w) is asked"]})
+        self.assertEqual((got["identity"]["status"], got["random"]["status"]), ("fail", "fail"))
+        self.assertTrue(all(c["cause"] for c in got.values() if c["status"] in ("fail", "error")), self.out)
+        for key in ("q4_zyx", "q4_rodrigues"):
+            self.assert_part(parts, key, "pass")
+
     # --- safe to run many times ------------------------------------------------------------
     def test_setsid_child_and_tf_flood_end_with_the_check(self):
         rc, parts, _ = self.check((Q4 % "cw1q4_node_setsid", B % "cw1q5b_node_flood", D % "cw1q5d_node"))

@@ -150,3 +150,33 @@ CMake Error at /tmp/w/ws/src/cw1q5/CMakeLists.txt:4 (find_package):
 ])
 def test_first_error(log, expected):
     assert first_error(log, "/tmp/w/ws") == expected
+
+
+CPP_Q4 = ("project(cw1q4)\nfind_package(catkin REQUIRED COMPONENTS roscpp)\n"
+          "add_executable(cw1q4_node src/cw1q4_node.cpp)\n")
+
+
+def test_candidates_in_order_and_the_alternatives_of_a_node(tmp_path):
+    """A 2019-style cw1q4: a compiled Q4 node beside a Python 2 leftover of the template's name."""
+    pkg = package(tmp_path, "cw1q4", "cw1q4", {"CMakeLists.txt": CPP_Q4, "src/cw1q4_node.cpp": "int main() {}\n",
+                                               "src/cw1q4_node.py": "#!/usr/bin/env python\nprint \"hello\"\n"})
+    node, _ = stack.find_node(pkg, "cw1q4", "cw1q4_node", "q4")
+    assert (node.command, node.how) == ("rosrun cw1q4 cw1q4_node.py", "template")
+    alt = stack.alternatives(pkg, node, "cw1q4_node", "q4")
+    assert [(n.command, n.kind, n.how) for n in alt] == [("rosrun cw1q4 cw1q4_node", "cpp", "cpp")]
+    # tagged programs (C++ first), then those without another part's tag; never another part's
+    pkg = package(tmp_path, "q5", "cw1q5", {
+        "CMakeLists.txt": "project(cw1q5)\nadd_executable(fk5b src/fk.cpp)\nadd_executable(fk5d src/fk.cpp)\n",
+        "src/cw1q5b_node.py": "#!/usr/bin/python3\n", "src/old_5b.py": "#!/usr/bin/python3\n",
+        "src/cw1q5d_node.py": "#!/usr/bin/python3\n", "src/helpers.py": "x = 1\n"})
+    got = [(n.program, n.how) for n in stack.candidates(pkg, "cw1q5", "cw1q5b_node", "q5b")]
+    assert got == [("cw1q5b_node.py", "template"), ("fk5b", "tag"), ("old_5b.py", "tag"), ("helpers.py", "only")]
+    node, _ = stack.find_node(pkg, "cw1q5", "cw1q5b_node", "q5b")
+    assert [n.program for n in stack.alternatives(pkg, node, "cw1q5b_node", "q5b", limit=2)] == ["fk5b", "old_5b.py"]
+    # the chosen node comes first in the candidates whichever rule chose it
+    for part, file in (("q5b", "cw1q5b_node"), ("q5d", "cw1q5d_node")):
+        node, _ = stack.find_node(pkg, "cw1q5", file, part)
+        assert stack.candidates(pkg, "cw1q5", file, part)[0] == node
+    pkg = package(tmp_path, "one", "cw1q4", {"src/rotations.py": "#!/usr/bin/python3\n"})
+    node, _ = stack.find_node(pkg, "cw1q4", "cw1q4_node", "q4")
+    assert stack.alternatives(pkg, node, "cw1q4_node", "q4") == []

@@ -24,6 +24,8 @@ class Options:
     """Everything a check is asked to do (read once from the command line).
 
     q4, q5b, q5d, rotmat: parts asked for explicitly; runs, launches: the commands to start;
+    fallbacks: the commands to try, in order, for a part whose --run commands all ended before it
+    appeared (each with its part);
     patterns: ((question, frame pattern), ...) from --frames; the service names to look at
     first; base_frame, joint_states; outputs (json, report, junit, logs: paths or None);
     timeout, wait [s]; seed; urdf (None: the package's xacro); argv: the command line.
@@ -35,6 +37,7 @@ class Options:
     rotmat: bool = False
     runs: Tuple[Command, ...] = ()
     launches: Tuple[Command, ...] = ()
+    fallbacks: Tuple[Command, ...] = ()
     patterns: Tuple[Tuple[str, str], ...] = ()
     zyx_service: str = "/quat2zyx"
     rodrigues_service: str = "/quat2rodrigues"
@@ -91,6 +94,9 @@ def _parser():
     p.add_argument("--run", action="append", default=[], metavar='"[PART=]rosrun PKG NODE"',
                    help="start this command before checking and stop it after (repeatable); PART (q4, q5b, "
                         "q5d) says which part its node answers, else its file name tells (cw1q5b_node.py)")
+    p.add_argument("--fallback", action="append", default=[], metavar='"[PART=]rosrun PKG NODE"',
+                   help="start this command when every --run command of its part has ended before the part "
+                        "appeared (repeatable: tried in order, one at a time); its part as for --run")
     p.add_argument("--launch", action="append", default=[], metavar='"[PART=]roslaunch PKG FILE"',
                    help="start this launch file before checking and stop it after (repeatable)")
     p.add_argument("--frames", action="append", default=[], metavar="[5b=|5d=]PATTERN",
@@ -125,8 +131,8 @@ def parse_args(argv=None) -> Options:
     a = p.parse_args(argv)
     if not (a.timeout > 0 and a.wait > 0):
         p.error("--timeout and --wait must be positive")
-    runs, launches, names = [], [], []
-    for kind, specs, out in (("launch", a.launch, launches), ("run", a.run, runs)):
+    runs, launches, fallbacks, names = [], [], [], []
+    for kind, specs, out in (("launch", a.launch, launches), ("run", a.run, runs), ("run", a.fallback, fallbacks)):
         for spec in specs:
             try:
                 cmd = parse_command(spec, kind, names)
@@ -135,6 +141,10 @@ def parse_args(argv=None) -> Options:
             if cmd.node_name:
                 names.append(cmd.node_name)
             out.append(cmd)
+    for cmd in fallbacks:
+        if len(cmd.parts) != 1 or not any(cmd.parts[0] in r.parts for r in runs):
+            p.error("--fallback %r: it needs one part (PART=, or its file's name) that a --run command "
+                    "answers" % cmd.text)
     patterns = {}
     for spec in a.frames:
         key, _, pat = spec.partition("=") if spec[:3] in ("5b=", "5d=") else (None, "", spec)
@@ -148,7 +158,7 @@ def parse_args(argv=None) -> Options:
             key = asked[0]
         patterns[key] = pat.lstrip("/")
     return Options(q4=a.q4, q5b=a.q5b, q5d=a.q5d, rotmat=a.rotmat, runs=tuple(runs), launches=tuple(launches),
-                   patterns=tuple(sorted(patterns.items())), zyx_service=a.zyx_service,
+                   fallbacks=tuple(fallbacks), patterns=tuple(sorted(patterns.items())), zyx_service=a.zyx_service,
                    rodrigues_service=a.rodrigues_service, rotmat_service=a.rotmat_service,
                    base_frame=a.base_frame.lstrip("/"), joint_states=a.joint_states, json=a.json, report=a.report,
                    junit=a.junit, logs=a.logs, timeout=a.timeout, wait=a.wait, seed=a.seed,

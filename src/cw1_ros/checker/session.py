@@ -83,6 +83,10 @@ class Session:
         self.rec = self.sender = self.q5 = None
         self.ros_up = False
         self._arm_thread = None
+        self._fallbacks = {}                        # part -> the --fallback commands not tried yet
+        for cmd in options.fallbacks:
+            self._fallbacks.setdefault(cmd.parts[0], []).append(cmd)
+        self.tried = {}                             # part -> [(the ended Proc, the command started after it)]
 
     # --- starting ----------------------------------------------------------------------------
     def start(self):
@@ -197,6 +201,8 @@ class Session:
             found = set(self.services) | {fs.key for fs in sets if fs.key}
             if found != prev:
                 last_change, prev = now, found
+            if self._next_program(found):
+                deadline = max(deadline, now + opts.wait)
             pending = [k for k in self.expected if k not in found and not self.dead(k)]
             if self.expected and not pending:
                 all_found_at = all_found_at or now
@@ -214,6 +220,35 @@ class Session:
                                        if fs is not None and fs.key and self.graded(fs.key)])
         if self.sets:
             self.q5.learn(self.sets)
+
+    def _next_program(self, found) -> bool:
+        """Start the next --fallback of each part whose commands have all ended before the part
+        appeared; True when one was started."""
+        started = False
+        for part, cmds in self._fallbacks.items():
+            keys = [k for k in (("q4_zyx", "q4_rodrigues") if part == "q4" else (part,)) if k in self.expected]
+            procs = [p for p in self.procs.items if part in p.command.parts]
+            if cmds and keys and not all(k in found for k in keys) and procs and all(p.exited_early for p in procs):
+                cmd = cmds.pop(0)
+                self.tried.setdefault(part, []).append((procs[-1], cmd))
+                self.procs.start(cmd)
+                started = True
+        return started
+
+    def _program_rows(self):
+        """An ADVICE row "program" in each found part whose first program ended before it
+        appeared: which program was graded, which ended, and the first one's error."""
+        for part, tried in self.tried.items():
+            ended = ", ".join("%s (%s)" % (p.command.text, p.exit_words()) for p, _ in tried)
+            graded = tried[-1][1].text
+            for key in (("q4_zyx", "q4_rodrigues", "q4_rotmat") if part == "q4" else (part,)):
+                result = self.results.get(key)
+                if result is None or not result.found:
+                    continue
+                row = ck.Check(result.checks[0].part if result.checks else ck.PART_LABELS[key], "program", ck.ADVICE,
+                               "graded %s, another program of the package: %s ended before the part appeared"
+                               % (graded, ended), diagnosis=tried[0][0].cause())
+                result.checks.insert(min(1, len(result.checks)), row)
 
     def _choose_sets(self, sets):
         """One frame set per question: the one the options, the node's file or a command name
@@ -309,8 +344,8 @@ class Session:
         if missing:
             checks.append(ck.Check(label, "frames for every reading", ck.FAIL,
                                    "%d of %d readings got no frames (first: %s)" % (len(missing), len(fs.obs), missing[0]),
-                                   diagnosis=self.node_error(fs.publisher) or
-                                   "the node sent no frames for these readings within %g s of each" % self.opts.timeout))
+                                   diagnosis=self.node_error(fs.publisher) or "the node sent no frames for "
+                                   "these readings within %g s of each" % self.opts.timeout))
         return checks + graded[1:]
 
     def _process_row(self, fs):
@@ -325,7 +360,9 @@ class Session:
 
     # --- the end -----------------------------------------------------------------------------
     def missing_parts(self):
-        """A PartResult for each expected part that was not found, saying why."""
+        """A PartResult for each expected part that was not found, saying why (and, in each found
+        part graded on a --fallback program, the row that says so)."""
+        self._program_rows()
         for key, why in self.expected.items():
             if key in self.results:
                 continue

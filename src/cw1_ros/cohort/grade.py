@@ -87,8 +87,10 @@ def tail_copy(src: str, dst: str, limit: int = LOG_TAIL):
         out.write(data)
 
 
-def checker_command(checker: str, parts: List[Tuple[str, str]], rotmat: bool, out_dir: str) -> List[str]:
-    """The checker's arguments: the parts' flags, a --run "PART=CMD" per part, the outputs."""
+def checker_command(checker: str, parts: List[Tuple[str, str]], rotmat: bool, out_dir: str,
+                    fallbacks: List[Tuple[str, str]] = ()) -> List[str]:
+    """The checker's arguments: the parts' flags, a --run "PART=CMD" per part, a --fallback
+    "PART=CMD" per other program to try (in order), the outputs."""
     args = [checker]
     for part, _ in parts:
         args.append("--" + part)
@@ -96,6 +98,8 @@ def checker_command(checker: str, parts: List[Tuple[str, str]], rotmat: bool, ou
         args.append("--rotmat")
     for part, command in parts:
         args += ["--run", "%s=%s" % (part, command)]
+    for part, command in fallbacks:
+        args += ["--fallback", "%s=%s" % (part, command)]
     args += ["--json", os.path.join(out_dir, "result.json"), "--report", os.path.join(out_dir, "report.md"),
              "--logs", os.path.join(out_dir, "logs")]
     return args
@@ -174,6 +178,7 @@ class _Grading:
         self.built_any: Optional[bool] = None
         self.kept: Dict[str, stack.Package] = {}
         self.runs: List[Tuple[str, str]] = []
+        self.alternatives: Dict[str, List[stack.Node]] = {}     # part -> programs to try after its node
         self.devel_ws = ""
         self.build_logs: List[str] = []
         self.times = {}
@@ -220,6 +225,8 @@ class _Grading:
                 continue
             self.record.nodes[spec.part] = {"command": node.command, "how": node.how, "path": node.path}
             self.runs.append((spec.part, node.command))
+            self.alternatives[spec.part] = stack.alternatives(os.path.join(self.src, spec.package), node, spec.file,
+                                                              spec.part)
 
     def build(self) -> bool:
         """Build; False when interrupted."""
@@ -265,7 +272,8 @@ class _Grading:
         spec_q4 = rubric.node("q4")
         rotmat = bool(spec_q4 and spec_q4.rotmat and "q4" in dict(self.runs))
         argv = (["/bin/bash", "--noprofile", "--norc", "-c", _CHECK_SCRIPT, "bash", self.devel_ws,
-                 "http://127.0.0.1:%d" % port] + checker_command(self.settings.checker, self.runs, rotmat, self.checker_out))
+                 "http://127.0.0.1:%d" % port] + checker_command(self.settings.checker, self.runs, rotmat, self.checker_out,
+                                                                 self._fallbacks()))
         result = self.runner.run(argv, self.root, env, self.check_log, self.deadline - time.monotonic(), self.stop)
         if result.interrupted:
             return False
@@ -285,6 +293,7 @@ class _Grading:
                 record.check["first_error"] = ("no readable result (%s); the checker's last line: %s"
                                                % (exc, _last_line(self.check_log)))
             if parsed is not None:
+                self._note_programs(parsed.processes)
                 write_json(os.path.join(self.work, "result.json"), raw)
                 if parsed.exit_status == 2 or result.returncode not in (0, 1):
                     self.check_failed = True
@@ -305,6 +314,30 @@ class _Grading:
                                          "the checker could not check" if self.check_failed else
                                          "the check gave no result")
         return True
+
+    def _fallbacks(self) -> List[Tuple[str, str]]:
+        """(part, command) of the other programs the checker tries, in order, for each part run."""
+        return [(part, n.command) for part, _ in self.runs for n in self.alternatives.get(part, ())]
+
+    def _note_programs(self, processes: List[dict]):
+        """When the checker graded another program of a part (its node ended first): the record's
+        node is the one graded, and a line of advice names the one that ended and its error."""
+        started = {str(p.get("command", "")): p for p in processes}
+        for part, command in self.runs:
+            tried = [n for n in self.alternatives.get(part, ()) if n.command in started]
+            if not tried:
+                continue
+            graded, first = tried[-1], started.get(command, {})
+            error = first.get("first_error") or "exit status %s" % first.get("exit")
+            if started[graded.command].get("exit") is not None:         # it ended too: nothing was graded
+                self.record.advice.append("%s: %s ended before its part appeared (%s); the other programs tried, "
+                                          "%s, ended too" % (part, command, error,
+                                                             ", ".join(n.command for n in tried)))
+                continue
+            self.record.nodes[part] = {"command": graded.command, "how": graded.how, "path": graded.path,
+                                       "instead_of": command, "instead_of_error": error}
+            self.record.advice.append("%s: %s ended before its part appeared (%s); the checker graded %s, "
+                                      "another program of the package" % (part, command, error, graded.command))
 
     def finish(self):
         record, states = self.record, self.states
