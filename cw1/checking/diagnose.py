@@ -35,20 +35,17 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from cw1 import urdf_dh
 from cw1.models import JOINT_NAMES, YOUBOT_5B
-from .identify import DEGREES, Row, Table
+from .identify import ANG_TOL, POS_TOL, Row, Table, _wrap
 
-__all__ = ["RefRow", "Difference", "Diagnosis", "family_5b", "family_5d", "diagnose_table", "table_json"]
+__all__ = ["MODIFIED_WORDS", "RefRow", "Difference", "Diagnosis", "family_5b", "family_5d", "diagnose_table",
+           "table_json"]
 
 _PI = math.pi
-_POS_TOL = 5e-4
-_ANG_TOL = 2e-3
 _PARAMS = ("a", "alpha", "d", "theta")
-
-
-def _wrap(a: float) -> float:
-    return float(urdf_dh.wrap_angle(a))
+#: The cause of a table of modified (Craig) DH frames.
+MODIFIED_WORDS = ("modified (Craig) DH frames; the question asks for standard DH "
+                  "(A_i = Rz(θi)·Tz(di)·Tx(ai)·Rx(αi))")
 
 
 @dataclass(frozen=True)
@@ -195,9 +192,9 @@ def family_5d(model) -> List[List[RefRow]]:
 def _differs(param, s, r) -> float:
     """0 when equal within tolerance, else the difference over its tolerance."""
     if param in ("a", "d"):
-        e = abs(s - r) / _POS_TOL
+        e = abs(s - r) / POS_TOL
     else:
-        e = abs(_wrap(s - r)) / _ANG_TOL
+        e = abs(_wrap(s - r)) / ANG_TOL
     return 0.0 if e <= 1.0 else e
 
 
@@ -412,7 +409,7 @@ def _causes(kind, table: Table, diffs: List[Difference], member) -> List[str]:
         out.append("joint readings treated as degrees (converted with radians())" +
                    ("" if len(rows) == 5 else ": frame%s %s" % ("s" if len(rows) > 1 else "", _list(rows))))
     if ("form", "modified") in by:
-        out.append("modified (Craig) DH frames; the question asks for standard DH (A_i = Rz(θi)·Tz(di)·Tx(ai)·Rx(αi))")
+        out.append(MODIFIED_WORDS)
     joint_rows = sorted({d.row for d in diffs if d.param == "joint"})
     if joint_rows:
         rows = {r.row: r for r in table.rows}

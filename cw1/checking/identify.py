@@ -70,9 +70,10 @@ MILLIMETRES_REACH = 10.0
 #: Largest |R^T R - I| (and |det R - 1|) of a frame's rotation part that counts as rigid.
 RIGID_FRAME_TOL = 1e-4
 
-# tolerances of a fit (those of cw1.checking.q5: POS_TOL, ANG_TOL; repeated to avoid a cycle)
-_POS_TOL = 5e-4
-_ANG_TOL = 2e-3
+#: Q5: positions [m] (3-decimal DH numbers pass, the 2 mm of a wrong d1 does not); a fit's tolerance.
+POS_TOL = 5e-4
+#: Q5: angles [rad]; a fit's tolerance.
+ANG_TOL = 2e-3
 
 
 @dataclass(frozen=True)
@@ -167,7 +168,7 @@ class Table:
 # --------------------------------------------------------------------------------------------
 # batched rigid-body helpers
 # --------------------------------------------------------------------------------------------
-def _angles(R) -> np.ndarray:
+def _rotation_angles(R) -> np.ndarray:
     """Rotation angles [rad] in [0, pi] of (..., 3, 3) rotations, accurate at 0 and pi."""
     tr = R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2]
     v = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1)
@@ -263,12 +264,12 @@ def _mean(C) -> np.ndarray:
 def _residual(C, M) -> Tuple[float, float]:
     """Largest (distance [m], angle [rad]) of the C_r from M."""
     pos = float(np.max(np.linalg.norm(C[:, :3, 3] - M[:3, 3], axis=1)))
-    ang = float(np.max(_angles(np.einsum("ji,njk->nik", M[:3, :3], C[:, :3, :3]))))
+    ang = float(np.max(_rotation_angles(np.einsum("ji,njk->nik", M[:3, :3], C[:, :3, :3]))))
     return pos, ang
 
 
 def _score(res) -> float:
-    return max(res[0] / _POS_TOL, res[1] / _ANG_TOL)
+    return max(res[0] / POS_TOL, res[1] / ANG_TOL)
 
 
 @dataclass
@@ -323,7 +324,7 @@ def _depends_on_two(T, Q) -> Optional[Tuple[int, int]]:
     fixed axes gives), or None."""
     if len(Q) < 12:
         return None
-    y = np.concatenate([T[:, :3, :3].reshape(len(T), 9) / _ANG_TOL, T[:, :3, 3] / _POS_TOL], axis=1)
+    y = np.concatenate([T[:, :3, :3].reshape(len(T), 9) / ANG_TOL, T[:, :3, 3] / POS_TOL], axis=1)
     best = None
     for ka, kb in combinations(range(Q.shape[1]), 2):
         fa = np.stack([np.ones(len(Q)), np.cos(Q[:, ka]), np.sin(Q[:, ka])], 1)
@@ -349,8 +350,8 @@ def _row(j, T, Q, absolute, unit) -> Row:
 
     if np.max(ortho) > RIGID_FRAME_TOL or np.max(np.abs(det - 1.0)) > RIGID_FRAME_TOL:
         return other("not rigid")
-    moving = n >= 2 and float(np.max(np.ptp(Q, axis=0))) > 10 * _ANG_TOL
-    if moving and float(np.max(_angles(R))) <= _ANG_TOL:
+    moving = n >= 2 and float(np.max(np.ptp(Q, axis=0))) > 10 * ANG_TOL
+    if moving and float(np.max(_rotation_angles(R))) <= ANG_TOL:
         return other("no rotation")
     best = None
     tried = []

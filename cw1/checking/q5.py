@@ -56,7 +56,7 @@ import numpy as np
 from cw1 import dh, urdf_dh
 from cw1.models import JOINT_NAMES, YOUBOT_5B, YOUBOT_5D
 from .diagnose import Diagnosis, diagnose_table, table_json
-from .identify import Table, identify_table
+from .identify import ANG_TOL, POS_TOL, Table, _project_rotation, _rotation_angles, _wrap, identify_table
 from .results import ADVICE, FAIL, PASS, Check, Failure, format_numbers
 
 __all__ = [
@@ -70,10 +70,6 @@ __all__ = [
     "frame_sets", "question_from_home", "part_for_file",
 ]
 
-#: Q5: positions [m] (3-decimal DH numbers pass, the 2 mm of a wrong d1 does not).
-POS_TOL = 5e-4
-#: Q5: angles [rad].
-ANG_TOL = 2e-3
 #: Kinematics readings keep every frame rotation farther than this from 0 and pi [rad].
 HALF_TURN_TOL = 1e-6
 
@@ -149,11 +145,7 @@ def joint_state_order(k: int, seed: int = 0) -> List[str]:
 def _angles(F) -> np.ndarray:
     """Rotation angles [rad] in [0, pi] of the rotation parts of F (..., 4, 4) (or (..., 3, 3)):
     atan2(|skew| / 2, (trace - 1) / 2), accurate at 0 and at pi."""
-    F = np.asarray(F, dtype=float)
-    R = F[..., :3, :3]
-    tr = R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2]
-    v = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1)
-    return np.arctan2(0.5 * np.linalg.norm(v, axis=-1), 0.5 * (tr - 1.0))
+    return _rotation_angles(np.asarray(F, dtype=float)[..., :3, :3])
 
 
 def _rotation_angle(R) -> float:
@@ -375,13 +367,6 @@ def _observations(observations) -> List[Tuple[str, np.ndarray, np.ndarray]]:
     return out
 
 
-def _project_rotation(M) -> np.ndarray:
-    U, _, Vt = np.linalg.svd(M)
-    D = np.eye(3)
-    D[2, 2] = 1.0 if np.linalg.det(U @ Vt) > 0 else -1.0
-    return U @ D @ Vt
-
-
 @dataclass(frozen=True, eq=False)
 class ChainFit:
     """The constants of a node's frame chain, ``C_j = Rz(-p_j q_j) F_{j-1}^-1 F_j`` (F_0 = I).
@@ -540,10 +525,6 @@ def _angle(u, v) -> float:
     if nu < 1e-9 or nv < 1e-9:
         return 0.0
     return float(math.atan2(np.linalg.norm(np.cross(u, v)), np.dot(u, v)))
-
-
-def _wrap(a: float) -> float:
-    return float(urdf_dh.wrap_angle(a))
 
 
 def _line_gap(o, z, p, u):

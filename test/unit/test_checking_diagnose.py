@@ -12,10 +12,9 @@ import pathlib
 import numpy as np
 import pytest
 
-PyKDL = pytest.importorskip("PyKDL")
-
-from cw1 import checking as ck  # noqa: E402
-from cw1.checking.diagnose import _cost, _nearest, _settle_free, _slides, family_5b, family_5d  # noqa: E402
+from cw1 import checking as ck
+from cw1.checking.diagnose import _cost, _nearest, _settle_free, _slides, family_5b, family_5d
+from kdl_ref import PyKDL, kdl_frames, table_frames
 
 PI = math.pi
 REPO_XACRO = pathlib.Path(__file__).resolve().parents[2] / "urdf" / "youbot_arm.urdf.xacro"
@@ -25,30 +24,6 @@ FIG = dict(a=[0, 0.155, 0.135, 0, 0], alpha=[-PI / 2, 0, 0, -PI / 2, 0], d=[0.14
 URDF = dict(a=[0.033, 0.155, 0.135, 0.002, 0], alpha=[-PI / 2, 0, 0, -PI / 2, 0], d=[0.145, 0, 0, 0, 0.185],
             theta=np.radians([170, -155, 146, 167.5, -12.5]).tolist())
 URDF_SIGNS = (-1, 1, 1, 1, -1)
-
-
-def numpy_frame(f) -> np.ndarray:
-    T = np.eye(4)
-    for i in range(3):
-        for k in range(3):
-            T[i, k] = f.M[i, k]
-        T[i, 3] = f.p[i]
-    return T
-
-
-def kdl_frames(links):
-    T = PyKDL.Frame.Identity()
-    out = []
-    for link in links:
-        T = T * link
-        out.append(numpy_frame(T))
-    return np.array(out)
-
-
-def table_frames(table, q, craig=False, signs=(1,) * 5, scale=1.0):
-    make = PyKDL.Frame.DH_Craig1989 if craig else PyKDL.Frame.DH
-    return kdl_frames([make(table["a"][i], table["alpha"][i], table["d"][i], table["theta"][i] + signs[i] * scale * q[i])
-                       for i in range(5)])
 
 
 def edit(table, **changes):
@@ -115,7 +90,7 @@ def test_a_sample_of_the_5d_family_passes_level_a(readings, arm):
         table, signs = member_table(members[k])
         table["d"][4] = rng.uniform(-0.2, 0.3)                              # frame 5 anywhere on joint 5's axis
         table["theta"][4] = rng.uniform(-PI, PI)
-        delta = rng.uniform(-0.05, 0.05)                                    # frame 2 slid along joints 2-4's parallel axes
+        delta = rng.uniform(-0.05, 0.05)            # frame 2 slid along the parallel axes of joints 2-4
         table["d"][1] += delta * math.cos(table["alpha"][1])
         table["d"][2] -= delta
         obs = observe(readings[::2], lambda q: table_frames(table, q, signs=signs))
@@ -127,7 +102,8 @@ def test_the_5d_reference_member_is_the_urdf_table(arm):
     assert signs == URDF_SIGNS
     for key in ("a", "alpha", "d"):
         assert table[key] == pytest.approx(URDF[key], abs=1e-9)
-    assert [math.remainder(x - y, 2 * PI) for x, y in zip(table["theta"], URDF["theta"])] == pytest.approx([0] * 5, abs=1e-9)
+    gaps = [math.remainder(x - y, 2 * PI) for x, y in zip(table["theta"], URDF["theta"])]
+    assert gaps == pytest.approx([0] * 5, abs=1e-9)
 
 
 def test_5d_nearest_by_frames_equals_the_search_over_the_whole_family(readings, arm):
@@ -161,7 +137,8 @@ def test_right_5b_tables_get_no_cause(readings, arm, name, table):
     assert not failed
     assert js["differences"] == []
     if name == "a theta1 offset":
-        assert notes == ["at q1 = 0 the arm's plane is at azimuth 90 deg, the model's at 0 deg (a theta1 offset of 90 deg)"]
+        assert notes == ["at q1 = 0 the arm's plane is at azimuth 90 deg, the model's at 0 deg "
+                         "(a theta1 offset of 90 deg)"]
     else:
         assert notes == []
 
@@ -220,7 +197,8 @@ def test_5b_a_sixth_row_shifting_the_readings_and_millimetres(readings, arm):
 def test_5b_modified_dh_frames(readings, arm):
     failed, notes, js = causes("5b", observe(readings, lambda q: table_frames(FIG, q, craig=True)), arm)
     assert failed
-    assert notes == ["modified (Craig) DH frames; the question asks for standard DH (A_i = Rz(θi)·Tz(di)·Tx(ai)·Rx(αi))"]
+    assert notes == ["modified (Craig) DH frames; the question asks for standard DH "
+                     "(A_i = Rz(θi)·Tz(di)·Tx(ai)·Rx(αi))"]
     assert [r["form"] for r in js["student"]] == ["modified"] * 4 + ["standard"]
     assert {d["row"] for d in js["differences"]} == {1, 2, 3, 4}
 
@@ -293,7 +271,8 @@ def test_5d_modified_dh_and_millimetres(readings, arm):
     failed, notes, _ = causes("5d", observe(readings, lambda q: table_frames(mm, q, craig=True, signs=URDF_SIGNS)), arm)
     assert failed
     assert notes[:2] == ["lengths in millimetres: the frames' origins are 1000 times the arm's (tf lengths are metres)",
-                         "modified (Craig) DH frames; the question asks for standard DH (A_i = Rz(θi)·Tz(di)·Tx(ai)·Rx(αi))"]
+                         "modified (Craig) DH frames; the question asks for standard DH "
+                         "(A_i = Rz(θi)·Tz(di)·Tx(ai)·Rx(αi))"]
 
 
 def test_diagnose_table_errors(arm):

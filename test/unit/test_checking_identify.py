@@ -11,42 +11,14 @@ import math
 import numpy as np
 import pytest
 
-PyKDL = pytest.importorskip("PyKDL")
-
-from cw1 import checking as ck  # noqa: E402
-from cw1.checking.identify import DEGREES, identify_table  # noqa: E402
+from cw1 import checking as ck
+from cw1.checking.identify import DEGREES, identify_table
+from kdl_ref import PyKDL, kdl_frames, table_frames
 
 PI = math.pi
 # the coursework figure's table (standard DH), typed in here
 FIG = dict(a=[0, 0.155, 0.135, 0, 0], alpha=[-PI / 2, 0, 0, -PI / 2, 0], d=[0.147, 0, 0, 0, 0.218],
            theta=[0, -PI / 2, 0, -PI / 2, 0])
-
-
-def numpy_frame(f) -> np.ndarray:
-    T = np.eye(4)
-    for i in range(3):
-        for k in range(3):
-            T[i, k] = f.M[i, k]
-        T[i, 3] = f.p[i]
-    return T
-
-
-def kdl_frames(links):
-    """base -> frame i of a chain of PyKDL frames (one per frame, each the product of its links)."""
-    T = PyKDL.Frame.Identity()
-    out = []
-    for link in links:
-        T = T * link
-        out.append(numpy_frame(T))
-    return np.array(out)
-
-
-def table_frames(table, q, craig=False, signs=(1,) * 5, drivers=range(5), scale=1.0):
-    """Frames of a 5-row table at reading q: theta_i = theta_i + sign_i * scale * q[drivers[i]]."""
-    make = PyKDL.Frame.DH_Craig1989 if craig else PyKDL.Frame.DH
-    drivers = list(drivers)
-    return kdl_frames([make(table["a"][i], table["alpha"][i], table["d"][i],
-                            table["theta"][i] + signs[i] * scale * q[drivers[i]]) for i in range(5)])
 
 
 def readings(n=30, seed=0, spread=PI):
@@ -57,7 +29,7 @@ def observe(Q, frames):
     return [("random %d" % k, q, frames(q)) for k, q in enumerate(Q)]
 
 
-def random_table(rng, craig=False):
+def random_table(rng):
     t = dict(a=rng.uniform(0.02, 0.3, 5) * rng.choice([-1, 1], 5), alpha=rng.uniform(-3.0, 3.0, 5),
              d=rng.uniform(-0.3, 0.3, 5), theta=rng.uniform(-3.0, 3.0, 5))
     return {k: v.tolist() for k, v in t.items()}
