@@ -30,6 +30,7 @@ import sys
 import tempfile
 import time
 import unittest
+import zipfile
 
 import rostest
 
@@ -178,6 +179,15 @@ class GradeCohortTest(unittest.TestCase):
         self.assertIn("grades.csv", summary)                            # skipped, and said so
         self.assertIn("build: cw1q4_srv: genmsg.base.InvalidMsgSpec", summary)
         self.assertTrue(os.path.getsize(os.path.join(out, "summary.png")) > 10000)
+        # the pages, and what goes back to Moodle (no --worksheet: a worksheet made from the cohort)
+        with open(os.path.join(out, "index.html"), encoding="utf-8") as fh:
+            self.assertEqual(fh.read().count("<tr data-key="), len(expects))
+        for e in expects:
+            self.assertTrue(os.path.isfile(os.path.join(out, e.key, "report.html")), e.key)
+        with zipfile.ZipFile(os.path.join(out, "moodle", "feedback.zip")) as zf:
+            self.assertIn("_100001_assignfeedback_file_/report.html", "\n".join(zf.namelist()))
+        with open(os.path.join(out, "moodle", "grades.csv"), encoding="utf-8-sig") as fh:
+            self.assertIn('"Participant 100001"', fh.read())
         cpp = self.record(out, "100006")
         self.assertEqual(cpp["nodes"]["q4"], {"command": "rosrun cw1q4 cw1q4_node", "how": "cpp", "path": "cw1q4_node"})
         leftover = self.record(out, "100007")          # its Python 2 cw1q4_node.py died: the C++ node was graded
@@ -295,6 +305,7 @@ class GradeCohortTest(unittest.TestCase):
             rc, output, _ = self.grade(cohort_dir, "--out", o, "--shard", "%d/2" % k, checker=STUB)
             self.assertEqual(rc, 0, output)
         rc, output, _ = self.grade("--merge", s1, s2, "--out", merged)
+        self.assertTrue(os.path.isfile(os.path.join(merged, "index.html")), output)
         self.assertEqual(rc, 0, output)
         with open(os.path.join(one, "gradebook.csv")) as a, open(os.path.join(merged, "gradebook.csv")) as b:
             self.assertEqual(a.read(), b.read())
