@@ -17,6 +17,8 @@ from collections import Counter, OrderedDict
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Tuple
 
+from cw1.checking import feedback
+
 from .results import STATUSES, CheckerResult, StudentRecord
 from .rubric import Rubric
 
@@ -32,23 +34,16 @@ def normalise_cause(text: str) -> str:
 
 
 def main_cause(record: StudentRecord, result: Optional[CheckerResult], part: str) -> str:
-    """The main cause of one part of one student, "" when the part passed: for a checked part the
-    ``cause`` of its first failed or errored check (in the checker's order), or, when no failed
-    check names a cause, that check's name and detail; for a part that was not checked, its
-    state and why (``not built: …``)."""
+    """The main cause of one part of one student, "" when nothing of it failed (advice is no
+    failure): for a checked part its first cause (:func:`cw1.checking.feedback.main_cause`: the
+    cause explaining the most failed checks, else a failed check's name and detail); for a part
+    that was not checked, its state and why (``not built: …``)."""
     state = record.part_states.get(part, "not checked")
     entry = result.parts.get(part) if result is not None else None
     if state != "checked" or not entry:
         why = record.why_parts.get(part, "")
         return " ".join(("%s: %s" % (state, why) if why else state).split())
-    failed = [c for c in entry.get("checks") or () if str(c.get("status", "")).lower() in _FAILED]
-    for c in failed:
-        if str(c.get("cause") or "").strip():
-            return " ".join(str(c["cause"]).split())
-    if failed:
-        c = failed[0]
-        return " ".join(("%s: %s" % (c.get("name"), c.get("detail")) if c.get("detail") else str(c.get("name"))).split())
-    return ""
+    return " ".join(feedback.main_cause(entry).split())
 
 
 @dataclass
