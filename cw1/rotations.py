@@ -27,12 +27,15 @@ Every function accepts one input (a sequence or an array of shape (4,), (3,),
 ((N, 4), (N, 3), (N, 9) or (N, 3, 3)); batches are converted without a Python
 loop over N.  One input is computed with ``math`` on Python floats (a few
 microseconds per call), a batch with numpy.  Both paths share the validators
-and apply the same formulas, branches and thresholds.
+and apply the same formulas, branches and thresholds (the rare rows of a batch
+that need an exact check or the C library's argument reduction, rotation
+vectors of a half turn or of more than 2^20 rad, take the one-input path).
 
 Invalid input raises ``ValueError`` with a message naming the problem; batch
 messages also name the first offending row.
 """
 import math
+from fractions import Fraction
 
 import numpy as np
 
@@ -79,6 +82,21 @@ _SMALL_RATIO = 1e-6
 # Below this angle sin(theta/2)/theta is taken from 1/2 - theta^2/48
 # (next term theta^4/3840 < 3e-20).
 _SMALL_ANGLE = 1e-4
+
+# Rotation vectors: |v| <= pi exactly.  Rounding theta * k can put the norm of the three floats a
+# few ulp past pi when theta is pi or within a few ulp of it (a half turn about a skew axis).  A
+# vector whose rounded squared norm is below _PI2_SAFE is certainly within pi (the rounding of a sum
+# of three squares is below 3 * 2^-53 relative); the others are checked exactly (_within_pi).
+_PI2 = Fraction(_PI) ** 2
+_PI2_SAFE = _PI * _PI * (1.0 - 2.0 ** -50)
+_SHRINK = 1.0 - 2.0 ** -52              # x * _SHRINK is x less one or two ulp (x normal)
+
+# Quaternions of rotation vectors: |v| is found with powers-of-two scaling when the squares
+# overflow (exact, so the same float on every platform), and sin/cos of |v| / 2 past _HUGE_ANGLE
+# come from the C library (math), whose argument reduction is exact, in the batch path too.
+_UNSCALE = 2.0 ** -600
+_RESCALE_HALF = 2.0 ** 599              # sqrt of the scaled squares times this: |v| / 2
+_HUGE_ANGLE = 2.0 ** 20                 # rad
 
 _MSG_Q_NONFINITE = "quaternion has non-finite components"
 _MSG_Q_ZERO = "quaternion has zero norm"
@@ -144,7 +162,7 @@ def _unit_quat_batch(a):
     x, y, z, w = qt
     with np.errstate(over="ignore", under="ignore", invalid="ignore"):
         n2 = x * x + y * y + z * z + w * w
-    ok = (n2 > _SAFE_LO) & (n2 < _SAFE_HI)
+        ok = (n2 > _SAFE_LO) & (n2 < _SAFE_HI)     # (numpy 1.17 warns on comparing NaN)
     if not ok.all():
         bad = np.flatnonzero(~ok)
         sub = qt[:, bad]
@@ -272,7 +290,7 @@ def _check_matrix_batch(m):
         for dev in (b * b + e * e + h * h - 1.0, c * c + f * f + i * i - 1.0,
                     a * b + d * e + g * h, a * c + d * f + g * i, b * c + e * f + h * i):
             np.maximum(err, np.abs(dev), out=err)
-    bad = np.flatnonzero(~(err <= ORTHONORMAL_TOL))
+        bad = np.flatnonzero(~(err <= ORTHONORMAL_TOL))
     if bad.size:
         k = bad[0]
         if not np.isfinite(mt[:, k]).all():
@@ -487,15 +505,29 @@ def _q2zyx_N(qt):
     return out
 
 
+def _within_pi(x, y, z):
+    """Rotation vector (three floats) scaled down by ulps until its exact norm is at most _PI.
+
+    _PI, the float nearest pi, is below the real pi.  The test is exact (rational arithmetic on the
+    floats); each step takes every component down by one or two ulp, and one to three steps do.
+    """
+    while Fraction(x) ** 2 + Fraction(y) ** 2 + Fraction(z) ** 2 > _PI2:
+        x, y, z = x * _SHRINK, y * _SHRINK, z * _SHRINK
+    return x, y, z
+
+
 def _q2v_1(x, y, z, w):
-    """Canonical (w >= 0) unit quaternion -> rotation vector, three floats."""
+    """Canonical (w >= 0) unit quaternion -> rotation vector, three floats, |v| <= _PI exactly."""
     n = math.sqrt(x * x + y * y + z * z)
     if n < _SMALL_RATIO * w:
         r = n / w
         s = 2.0 / w * (1.0 - r * r / 3.0)
-    else:
-        s = 2.0 * math.atan2(n, w) / n
-    return s * x, s * y, s * z
+        return s * x, s * y, s * z
+    s = 2.0 * math.atan2(n, w) / n
+    vx, vy, vz = s * x, s * y, s * z
+    if vx * vx + vy * vy + vz * vz > _PI2_SAFE:
+        return _within_pi(vx, vy, vz)
+    return vx, vy, vz
 
 
 def _q2v_N(qt):
@@ -507,7 +539,11 @@ def _q2v_N(qt):
     if small.size:
         r = n[small] / w[small]
         s[small] = 2.0 / w[small] * (1.0 - r * r / 3.0)
-    return qt[:3] * s
+    vt = qt[:3] * s
+    vx, vy, vz = vt
+    for i in np.flatnonzero(vx * vx + vy * vy + vz * vz > _PI2_SAFE).tolist():     # half turns
+        vt[:, i] = _within_pi(*vt[:, i].tolist())
+    return vt
 
 
 def _m2q_1(a, b, c, d, e, f, g, h, i):
@@ -613,8 +649,11 @@ def _zyx2m_N(vt):
 
 def _v2q_1(x, y, z):
     theta = math.sqrt(x * x + y * y + z * z)
-    if theta == math.inf:                           # |v| > ~1e154: the squares overflow
-        theta = math.hypot(math.hypot(x, y), z)
+    if theta == math.inf:                           # |v| > ~1.3e154: the squares overflow
+        x2, y2, z2 = x * _UNSCALE, y * _UNSCALE, z * _UNSCALE
+        h = math.sqrt(x2 * x2 + y2 * y2 + z2 * z2) * _RESCALE_HALF     # theta / 2, finite
+        s = 0.5 * (math.sin(h) / h)
+        return _canon4(s * x, s * y, s * z, math.cos(h))
     if theta < _SMALL_ANGLE:
         s = 0.5 - theta * theta / 48.0
     else:
@@ -626,17 +665,18 @@ def _v2q_N(vt):
     x, y, z = vt
     with np.errstate(over="ignore", under="ignore"):
         theta = np.sqrt(x * x + y * y + z * z)
-    big = np.flatnonzero(~np.isfinite(theta))        # |v| > ~1e154: the squares overflow
-    if big.size:
-        theta[big] = np.hypot(np.hypot(x[big], y[big]), z[big])
-    with np.errstate(divide="ignore", invalid="ignore"):
+    qt = np.empty((4, vt.shape[1]))
+    with np.errstate(divide="ignore", invalid="ignore"):   # theta 0 or inf: replaced below
         s = np.sin(0.5 * theta) / theta
+        np.cos(0.5 * theta, out=qt[3])
     small = np.flatnonzero(theta < _SMALL_ANGLE)
     if small.size:
         s[small] = 0.5 - theta[small] ** 2 / 48.0
-    qt = np.empty((4, vt.shape[1]))
     np.multiply(vt, s, out=qt[:3])
-    np.cos(0.5 * theta, out=qt[3])
+    # Past _HUGE_ANGLE (the overflowing ones included): the one-vector path, row by row, so that
+    # the answer depends on no numpy release's norm or argument reduction (it is canonical already).
+    for i in np.flatnonzero(~(theta <= _HUGE_ANGLE)).tolist():
+        qt[:, i] = _v2q_1(*vt[:, i].tolist())
     return _canon_batch(qt)
 
 
@@ -680,7 +720,10 @@ def quat_to_rotvec(q):
     theta = 2 atan2(|v|, w) in [0, pi] after making w >= 0, so q and -q give the
     same vector; for tiny angles a series replaces atan2(|v|, w) / |v|, so the
     relative accuracy holds down to the smallest angles.  At theta = pi the
-    vector returned has its first non-zero component positive.
+    vector returned has its first non-zero component positive.  The exact norm
+    of the three floats returned is at most math.pi (the float below pi): a
+    half turn about a skew axis, whose rounding could put it an ulp or two
+    past, is scaled down by those ulps.
 
     q: shape (4,) or (N, 4), any finite non-zero scale.  Returns (3,) or (N, 3).
     """
@@ -749,6 +792,11 @@ def rotvec_to_quat(v):
     q = (sin(theta/2) k, cos(theta/2)), then made canonical (w >= 0; a
     vector with theta > pi gives the quaternion of the equivalent rotation by
     an angle in [0, pi]).  Tiny angles use the series of sin(theta/2)/theta.
+    A vector past about 1.3e154, whose squares overflow, has its norm from
+    the squares scaled by powers of two (no hypot: theta is the same float on
+    every platform); past theta = 2^20 rad, sin and cos of theta/2 come from
+    the C library (math, exact argument reduction) in the batch path too, so
+    the answer of a huge vector does not depend on the numpy release.
     v: shape (3,) or (N, 3), any finite values.  Returns (4,) or (N, 4).
     """
     u = _vector3_input(v, "rotation vector")

@@ -10,7 +10,7 @@ import warnings
 import numpy as np
 import pytest
 import mpmath as mp
-from scipy.spatial.transform import Rotation
+from scipy_ref import Rotation, rotation_as_matrix, rotation_from_matrix, rotation_magnitude
 
 from cw1 import checking as ck, rotations
 
@@ -52,9 +52,9 @@ def test_case_contents_by_scipy():
         elif c.category == ck.NEAR_GIMBAL:
             assert 5e-9 < PI / 2 - abs(pitch) < 2e-7
         elif c.category == ck.TINY:
-            assert 1e-10 < Rotation.from_quat(q).magnitude() < 1e-8
+            assert 1e-10 < rotation_magnitude(Rotation.from_quat(q)) < 1e-8
         elif c.category == ck.HALF_TURN:
-            assert abs(Rotation.from_quat(q).magnitude() - PI) < 1e-12
+            assert abs(rotation_magnitude(Rotation.from_quat(q)) - PI) < 1e-12
         elif c.category == ck.NEGATIVE_W:
             assert q[3] < 0
         elif c.category == ck.NON_UNIT:
@@ -89,7 +89,7 @@ def scipy_rotvec(q):
 
 
 def matrix(q):
-    return Rotation.from_quat(np.array(q)).as_matrix()
+    return rotation_as_matrix(Rotation.from_quat(np.array(q)))
 
 
 def textbook_zyx(q):
@@ -444,7 +444,7 @@ def test_rotmat2quat_cases_by_scipy(request_layout):
     ans = []
     for c in cases:
         value = request_layout.delivered(c.value) if request_layout is not None else c.value
-        ans.append(tuple(Rotation.from_matrix(np.reshape(value, (3, 3))).as_quat()))
+        ans.append(tuple(rotation_from_matrix(np.reshape(value, (3, 3))).as_quat()))
     checks = ck.grade_rotation_service("rotmat2quat", "Q4", cases, ans, request_layout, QUAT_OUT)
     assert {c.status for c in checks} == {ck.PASS}, {c.name: c.summary for c in checks}
     neg = [tuple(-np.array(a)) for a in ans]
@@ -456,7 +456,7 @@ def test_rotmat2quat_cases_by_scipy(request_layout):
 
 def test_rotmat2quat_mistakes_named():
     cases = ck.matrix_cases()
-    right = [Rotation.from_matrix(np.reshape(c.value, (3, 3))).as_quat() for c in cases]
+    right = [rotation_from_matrix(np.reshape(c.value, (3, 3))).as_quat() for c in cases]
     out_array = ck.map_layout([("q", "float64[4]")], "quaternion")
     for ans, layout, words in (([tuple(np.roll(q, 1)) for q in right], out_array, "w-first"),
                                ([tuple(q * (-1, -1, -1, 1)) for q in right], QUAT_OUT, "inverse rotation"),
@@ -524,7 +524,7 @@ MATRIX_CASES = ck.matrix_cases()
 
 
 def scipy_quat(R):
-    return Rotation.from_matrix(np.reshape(R, (3, 3))).as_quat()
+    return rotation_from_matrix(np.reshape(R, (3, 3))).as_quat()
 
 
 def grade_matrix(fn, response=QUAT_OUT):
@@ -543,8 +543,8 @@ def test_nan_at_the_identity_and_wrong_elsewhere_both_named():
     """rotmat2quat by angle and axis (the axis from the skew part over 2 sin(theta): 0/0 at the
     identity), returned (w, x, y, z) into fields read by name: no usual mistake fits."""
     def axis_angle_w_first(R):
-        rot = Rotation.from_matrix(np.reshape(R, (3, 3)))
-        if rot.magnitude() == 0.0:
+        rot = rotation_from_matrix(np.reshape(R, (3, 3)))
+        if rotation_magnitude(rot) == 0.0:
             return (float("nan"),) * 3 + (1.0,)
         return tuple(np.roll(rot.as_quat(), 1))
     checks = grade_matrix(axis_angle_w_first)
@@ -640,8 +640,8 @@ def test_answers_no_change_explains_get_an_example_in_numbers():
 
 def test_nan_at_half_turns_named():
     def nan_at_half_turns(R):
-        rot = Rotation.from_matrix(np.reshape(R, (3, 3)))
-        return (float("nan"),) * 4 if rot.magnitude() > PI - 1e-8 else rot.as_quat()
+        rot = rotation_from_matrix(np.reshape(R, (3, 3)))
+        return (float("nan"),) * 4 if rotation_magnitude(rot) > PI - 1e-8 else rot.as_quat()
     checks = grade_matrix(nan_at_half_turns)
     half = checks[ck.HALF_TURN]
     assert half.status == ck.FAIL and half.diagnosis.startswith("NaN at half turns (theta = pi)")

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
+from scipy_ref import Rotation, rotation_as_matrix, rotation_from_matrix, rotation_magnitude
 
 from cw1 import checking as ck
 
@@ -107,7 +107,7 @@ def statuses(checks):
 
 
 def magnitude(R):
-    return Rotation.from_matrix(R).magnitude()
+    return rotation_magnitude(rotation_from_matrix(R))
 
 
 # ------------------------------------------------------------------------------------------
@@ -153,7 +153,7 @@ def test_joint_state_order_shuffles_with_gripper():
 # ------------------------------------------------------------------------------------------
 def pose(rotvec):
     T = np.eye(4)
-    T[:3, :3] = Rotation.from_rotvec(rotvec).as_matrix()
+    T[:3, :3] = rotation_as_matrix(Rotation.from_rotvec(rotvec))
     return T
 
 

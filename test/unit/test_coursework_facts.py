@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
+from scipy_ref import Rotation, rotation_as_matrix
 
 from cw1 import rotations as rot
 
@@ -49,7 +49,7 @@ def random_axis(rng):
 
 
 def random_rotations(rng, n):
-    return Rotation.from_quat(rng.normal(size=(n, 4))).as_matrix()
+    return rotation_as_matrix(Rotation.from_quat(rng.normal(size=(n, 4))))
 
 
 # ---------------------------------------------------------------------------
@@ -83,7 +83,7 @@ def test_rodrigues_negated_axis_and_angle_give_the_same_matrix():
         np.testing.assert_allclose(rodrigues(-k, -theta), rodrigues(k, theta), rtol=0, atol=1e-15)
         # and the formula is the rotation the library and scipy compute
         np.testing.assert_allclose(rodrigues(k, theta), rot.rotvec_to_matrix(theta * k), rtol=0, atol=4e-15)
-        np.testing.assert_allclose(rodrigues(k, theta), Rotation.from_rotvec(theta * k).as_matrix(),
+        np.testing.assert_allclose(rodrigues(k, theta), rotation_as_matrix(Rotation.from_rotvec(theta * k)),
                                    rtol=0, atol=4e-15)
     # the negated axis alone (or the negated angle alone) is the inverse rotation, not the same one
     k, theta = np.array([0.0, 0.6, 0.8]), 0.7
@@ -240,7 +240,7 @@ def test_report_quaternion_matrix_formula_is_the_rotation_of_q():
         m = np.array([[1 - 2 * y * y - 2 * z * z, 2 * x * y - 2 * w * z, 2 * x * z + 2 * w * y],
                       [2 * x * y + 2 * w * z, 1 - 2 * x * x - 2 * z * z, 2 * y * z - 2 * w * x],
                       [2 * x * z - 2 * w * y, 2 * y * z + 2 * w * x, 1 - 2 * x * x - 2 * y * y]])
-        np.testing.assert_allclose(m, Rotation.from_quat(q).as_matrix(), rtol=0, atol=2e-15)
+        np.testing.assert_allclose(m, rotation_as_matrix(Rotation.from_quat(q)), rtol=0, atol=2e-15)
         np.testing.assert_allclose(m, rot.quat_to_matrix(q), rtol=0, atol=2e-15)
 
 
@@ -252,7 +252,7 @@ def test_q_and_minus_q_give_the_same_matrix():
     rng = np.random.default_rng(SEED)
     for q in rng.normal(size=(500, 4)):
         np.testing.assert_allclose(rot.quat_to_matrix(-q), rot.quat_to_matrix(q), rtol=0, atol=0)
-        np.testing.assert_allclose(Rotation.from_quat(-q).as_matrix(), Rotation.from_quat(q).as_matrix(),
+        np.testing.assert_allclose(rotation_as_matrix(Rotation.from_quat(-q)), rotation_as_matrix(Rotation.from_quat(q)),
                                    rtol=0, atol=1e-15)
     # negating only the vector part (the inverse rotation) does change the matrix
     q = np.array([0.1, 0.2, 0.3, 0.9])

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 rospy = pytest.importorskip("rospy")
-from scipy.spatial.transform import Rotation  # noqa: E402
+from scipy_ref import Rotation, rotation_as_matrix  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from cw1.dh import DHModel  # noqa: E402
@@ -70,7 +70,7 @@ def test_transforms_match_reference(model):
             assert t.header.stamp == rospy.Time.from_sec(10.0 + k)
             p, r = t.transform.translation, t.transform.rotation
             np.testing.assert_allclose([p.x, p.y, p.z], R[:3, 3], atol=1e-12)
-            np.testing.assert_allclose(Rotation.from_quat([r.x, r.y, r.z, r.w]).as_matrix(), R[:3, :3],
+            np.testing.assert_allclose(rotation_as_matrix(Rotation.from_quat([r.x, r.y, r.z, r.w])), R[:3, :3],
                                        atol=1e-12)
             assert r.w >= 0.0
 

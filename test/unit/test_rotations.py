@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.spatial.transform import Rotation
+from scipy_ref import Rotation, rotation_as_matrix, rotation_from_matrix
 
 from cw1 import rotations as rot
 
@@ -138,6 +138,11 @@ def random_quats(rng, n):
 def random_axis(rng):
     k = rng.normal(size=3)
     return k / np.linalg.norm(k)
+
+
+def mp_norm(v):
+    """The Euclidean norm of a float vector, to 50 digits (exact to far below a double's rounding)."""
+    return MP.sqrt(MP.fsum(MP.mpf(float(c)) ** 2 for c in v))
 
 
 def composition_error(q):
@@ -279,7 +284,7 @@ def test_bad_quaternions_are_rejected(function, bad, message):
 
 def test_check_rotation_matrix_accepts_all_layouts():
     rng = np.random.default_rng(SEED)
-    m = Rotation.from_quat(random_quats(rng, 6)).as_matrix()
+    m = rotation_as_matrix(Rotation.from_quat(random_quats(rng, 6)))
     for form in (m[0], m[0].ravel(), tuple(m[0].ravel()), list(m[0].ravel()), m[0].tolist()):
         out = rot.check_rotation_matrix(form)
         assert out.shape == (3, 3)
@@ -292,7 +297,7 @@ def test_check_rotation_matrix_accepts_all_layouts():
 def perturbed_rotation(size):
     """A rotation plus a symmetric perturbation; returns (matrix, its max |R^T R - I|)."""
     rng = np.random.default_rng(SEED + 3)
-    r = Rotation.from_quat(rng.normal(size=4)).as_matrix()
+    r = rotation_as_matrix(Rotation.from_quat(rng.normal(size=4)))
     e = rng.normal(size=(3, 3))
     m = r @ (np.eye(3) + size * (e + e.T) / np.abs(e + e.T).max() / 2)
     return m, np.abs(m.T @ m - np.eye(3)).max()
@@ -387,7 +392,7 @@ def test_quat_to_matrix_matches_mpmath_and_scipy():
     assert m.shape == (len(q), 3, 3)
     worst = max(max_abs_diff(mi, mp_matrix(qi)) for qi, mi in zip(q, m))
     assert worst <= 2e-15
-    np.testing.assert_allclose(m, Rotation.from_quat(q).as_matrix(), rtol=0, atol=2e-15)
+    np.testing.assert_allclose(m, rotation_as_matrix(Rotation.from_quat(q)), rtol=0, atol=2e-15)
 
 
 def test_quat_to_matrix_q_and_minus_q():
@@ -611,7 +616,7 @@ def test_quat_to_rotvec_q_and_minus_q_and_scale():
        .filter(lambda c: any(v != 0.0 for v in c)))
 def test_property_rotation_vector_round_trip(q):
     v = rot.quat_to_rotvec(q)
-    assert np.linalg.norm(v) <= PI + 4e-16
+    assert mp_norm(v) <= MP.mpf(PI)
     assert np.abs(rot.rotvec_to_matrix(v) - rot.quat_to_matrix(q)).max() <= COMPOSITION_TOL
 
 
@@ -681,8 +686,8 @@ def test_matrix_to_quat_half_turn_is_canonical():
 
 def test_matrix_to_quat_matches_scipy():
     rng = np.random.default_rng(SEED)
-    m = Rotation.from_quat(random_quats(rng, 2000)).as_matrix()
-    ref = Rotation.from_matrix(m).as_quat()
+    m = rotation_as_matrix(Rotation.from_quat(random_quats(rng, 2000)))
+    ref = rotation_from_matrix(m).as_quat()
     ref *= np.where(ref[:, 3] < 0, -1.0, 1.0)[:, None]
     np.testing.assert_allclose(rot.matrix_to_quat(m), ref, rtol=0, atol=2e-15)
 
@@ -729,7 +734,7 @@ def test_zyx_to_matrix_and_quat_match_scipy_and_mpmath():
     rng = np.random.default_rng(SEED)
     angles = rng.uniform(-4, 4, size=(500, 3))
     m = rot.zyx_to_matrix(angles)
-    np.testing.assert_allclose(m, Rotation.from_euler("ZYX", angles[:, ::-1]).as_matrix(), rtol=0, atol=2e-15)
+    np.testing.assert_allclose(m, rotation_as_matrix(Rotation.from_euler("ZYX", angles[:, ::-1])), rtol=0, atol=2e-15)
     for a, mi in zip(angles[:30], m[:30]):
         assert max_abs_diff(mi, mp_zyx_matrix(a)) <= 2e-15
         assert quat_error(rot.zyx_to_quat(a), mp_zyx_quat(*a)) <= 2e-16 * 4
@@ -749,13 +754,64 @@ def test_rotvec_to_quat_and_matrix_match_scipy_and_mpmath():
     rng = np.random.default_rng(SEED)
     v = np.concatenate([rng.normal(size=(500, 3)) * 2,
                         [random_axis(rng) * t for t in TINY_ANGLES + NEAR_PI_ANGLES + [0.0, 7.0]]])
-    np.testing.assert_allclose(rot.rotvec_to_matrix(v), Rotation.from_rotvec(v).as_matrix(), rtol=0, atol=4e-15)
+    np.testing.assert_allclose(rot.rotvec_to_matrix(v), rotation_as_matrix(Rotation.from_rotvec(v)), rtol=0, atol=4e-15)
     q = rot.rotvec_to_quat(v)
     assert np.all(q[:, 3] >= 0)
     for vi, qi in zip(v[-20:], q[-20:]):
         theta = MP.sqrt(MP.fsum(MP.mpf(float(c)) ** 2 for c in vi))
         ref = mp_axis_angle_quat(vi, theta) if theta else [0, 0, 0, 1]
         assert quat_error(qi, ref) <= 1e-15
+
+
+# A half turn (w = 0) with huge components whose rotation vector came out 1.3 ulp longer than pi
+# (numpy 1.17's np.linalg.norm rounded it to pi + 2 ulp; today's to pi + 1 ulp).
+HALF_TURN_PAST_PI = [6.344776176894596e+16, 1.167499681862437e+16, 9007199254740963.0, 0.0]
+
+
+def test_rotvec_norm_is_at_most_pi_exactly():
+    """|v| <= pi (math.pi, a little below the real pi) for every vector returned, by the exact norm of the
+    floats returned, not by one rounding of it: half turns and turns within 1e-15 rad of pi about random
+    axes, at every scale, one by one and as a batch."""
+    rng = np.random.default_rng(SEED + 9)
+    half = np.column_stack([rng.normal(size=(1500, 3)), np.zeros(1500)])
+    near = np.column_stack([rng.normal(size=(1500, 3)), rng.uniform(-1e-15, 1e-15, 1500)])
+    scales = 10.0 ** rng.integers(-300, 300, size=3000)
+    q = np.concatenate([[HALF_TURN_PAST_PI], np.concatenate([half, near]) * scales[:, None]])
+    batch = rot.quat_to_rotvec(q)
+    for qi, vb in zip(q, batch):
+        v = rot.quat_to_rotvec(qi)
+        assert mp_norm(v) <= MP.mpf(PI), (qi.tolist(), v.tolist())
+        assert mp_norm(vb) <= MP.mpf(PI), (qi.tolist(), vb.tolist())
+    # still the right vectors to rounding level (at pi itself, pi k and -pi k are one rotation)
+    for i in list(range(50)) + list(range(1501, 1550)):
+        ref = mp_rotvec(q[i])
+        assert min(max_abs_diff(batch[i], ref), max_abs_diff(-batch[i], ref)) <= 2e-15
+
+
+# Pythagorean quadruples (a, b, c, d), a^2 + b^2 + c^2 = d^2: the norm of (a, b, c) 2^k is d 2^k exactly.
+QUADRUPLES = [(1, 2, 2, 3), (2, 3, 6, 7), (1, 4, 8, 9), (4, 4, 7, 9), (2, 6, 9, 11), (6, 6, 7, 11),
+              (3, 4, 12, 13), (2, 5, 14, 15), (2, 10, 11, 15), (1, 12, 12, 17), (8, 9, 12, 17)]
+
+
+def test_rotvec_to_quat_of_huge_vectors_turns_by_their_norm():
+    """Vectors of 1e6 rad and more, also past 1e154 where the squares overflow, turn by their norm found
+    to the last bit (here it is exact), one by one and as a batch, on every Python and numpy: 50-digit
+    mpmath of sin and cos of |v| / 2 is the reference. One ulp off in |v| would be 1e138 rad or more
+    for the overflowing ones, an unrelated quaternion (Python 3.8's math.hypot is such an ulp off for a
+    third of them)."""
+    rng = np.random.default_rng(SEED + 10)
+    v = []
+    for k in (21, 60, 200, 500, 512, 531, 600, 700, 900, 1000, 1019):
+        for quad in QUADRUPLES:
+            signs = rng.choice([-1.0, 1.0], size=3)
+            v.append([math.ldexp(float(c), k) for c in rng.permutation(quad[:3]) * signs])
+    v = np.array(v)
+    with np.errstate(over="ignore"):
+        assert np.isinf(np.sum(v * v, axis=1)).sum() == 7 * len(QUADRUPLES)     # past the squares' range
+    for got in (rot.rotvec_to_quat(v), np.array([rot.rotvec_to_quat(vi) for vi in v])):
+        for vi, qi in zip(v, got):
+            assert quat_error(qi, mp_axis_angle_quat(vi, mp_norm(vi))) <= 1e-15, vi.tolist()
+            assert qi[3] >= 0.0
 
 
 def test_rotvec_to_quat_huge_vector_stays_finite():
