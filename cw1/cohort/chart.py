@@ -9,7 +9,7 @@ more lines, never cut off, and each row is as tall as its label needs.
 from __future__ import annotations
 
 import textwrap
-from typing import List
+from typing import List, Tuple
 
 from .rubric import format_marks
 from .summary import Summary
@@ -31,6 +31,16 @@ def _rows_height(labels: List[List[str]]) -> float:
     return sum(max(0.26, _LINE_INCH * len(lines) + 0.08) for lines in labels)
 
 
+def _positions(labels: List[List[str]]) -> Tuple[List[float], float]:
+    """(the y of each row, top first; the height of all): a row is as tall as its label's lines."""
+    ys, y = [], 0.0
+    for lines in reversed(labels):
+        step = max(1.0, 0.55 * len(lines))
+        ys.append(y + step / 2)
+        y += step
+    return ys[::-1], y
+
+
 def write_chart(summary: Summary, path: str, title: str = "Cohort"):
     """Write the summary picture to path (PNG)."""
     import matplotlib
@@ -48,7 +58,7 @@ def write_chart(summary: Summary, path: str, title: str = "Cohort"):
     lefts = [lo for lo, _, _ in summary.histogram]
     widths = [hi - lo for lo, hi, _ in summary.histogram]
     counts = [c for _, _, c in summary.histogram]
-    ax.bar(lefts, counts, width=widths, align="edge", color="#4c72b0", edgecolor="white")
+    ax.bar(lefts, counts, width=widths, align="edge", color="#7f8c99", edgecolor="white")
     ax.set_xlim(0, summary.max_total or 1)
     ax.set_xlabel("total marks (of %s)" % format_marks(summary.max_total))
     ax.set_ylabel("students")
@@ -58,12 +68,7 @@ def write_chart(summary: Summary, path: str, title: str = "Cohort"):
 
     ax = axes[1]
     if rates:
-        ys, y = [], 0.0
-        for lines in reversed(rate_labels):
-            step = max(1.0, 0.55 * len(lines))
-            ys.append(y + step / 2)
-            y += step
-        ys = ys[::-1]
+        ys, y = _positions(rate_labels)
         passed = [100.0 * a / b for _, _, a, b in rates]
         advice = [100.0 * summary.check_advice.get((p, n), 0) / b for p, n, _, b in rates]
         failed = [max(0.0, 100.0 - a - v) for a, v in zip(passed, advice)]
@@ -82,12 +87,7 @@ def write_chart(summary: Summary, path: str, title: str = "Cohort"):
 
     ax = axes[2]
     if causes:
-        ys, y = [], 0.0
-        for lines in reversed(cause_labels):
-            step = max(1.0, 0.55 * len(lines))
-            ys.append(y + step / 2)
-            y += step
-        ys = ys[::-1]
+        ys, y = _positions(cause_labels)
         ax.barh(ys, [n for _, n in causes], color=FAILED_COLOUR)
         ax.set_yticks(ys)
         ax.set_yticklabels(["\n".join(lines) for lines in cause_labels], fontsize=6.5)

@@ -115,8 +115,8 @@ def index_page(rows: Sequence[Dict[str, object]], parts: Sequence[str], part_tot
                                        for href, what in links) + "</p>")
     body += ["<h2>Gradebook</h2>",
              '<p class="note">Click a column\'s heading to sort by it (again: the other way round). Each part '
-             'shows its marks and its main cause (the cause of its first failed check, or why it was not '
-             'checked).</p>',
+             'shows its marks and its main cause (the cause that explains most of its failed checks, or why '
+             'it was not checked).</p>',
              '<table id="gradebook">', "<thead><tr>",
              '<th data-col="student">student</th>', '<th data-col="name">name</th>',
              '<th data-col="status">status</th>']
