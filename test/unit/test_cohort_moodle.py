@@ -272,3 +272,24 @@ def test_participant_id_of_a_submission_entry(entry, pid):
 def test_quote_field_matches_fputcsv():
     for value in ["", "-", "50.00", "Yes", "Participant 1", 'say "hi"', "a,b", "two\nlines", "tab\there", "back\\slash"]:
         assert moodle.quote_field(value) == php_fputcsv_field(value)
+
+
+def test_merged_shards_fill_the_worksheet_as_one_run(tmp_path):
+    one = graded(tmp_path)
+    sheet = str(tmp_path / "grading-worksheet.csv")
+    shards = []
+    for i, keys in enumerate((["1001", "1003", "1005", "alice"], ["1002", "1004", "1007"])):
+        out = str(tmp_path / ("shard%d" % i))
+        fx.write_cohort(out)
+        outputs.write_outputs(out, keys, RUBRIC, dict(fx.RUN, shard="%d/2" % (i + 1)), sheet)
+        shards.append(out)
+    merged = str(tmp_path / "merged")
+    outputs.merge(shards, merged, worksheet=sheet)
+    for name in ("grades.csv", "unmatched.txt"):
+        with open(os.path.join(one, "moodle", name), "rb") as a, open(os.path.join(merged, "moodle", name), "rb") as b:
+            assert a.read() == b.read(), name
+    with zipfile.ZipFile(os.path.join(one, "moodle", "feedback.zip")) as a, \
+            zipfile.ZipFile(os.path.join(merged, "moodle", "feedback.zip")) as b:
+        assert a.namelist() == b.namelist()
+        assert all(a.read(n) == b.read(n) for n in a.namelist())
+    assert os.path.isfile(os.path.join(merged, "index.html"))
