@@ -25,17 +25,21 @@ import re
 from dataclasses import dataclass, field
 from typing import List, Optional, Sequence, Tuple
 
-__all__ = ["LINK_PARAMS", "TABLE_ROWS", "TableRow", "Difference", "DHTable", "Cause", "read_table", "part_table",
-           "part_causes",
+__all__ = ["LINK_PARAMS", "SENSE_PARAMS", "TABLE_ROWS", "TableRow", "Difference", "DHTable", "Cause", "read_table",
+           "part_table", "part_causes",
            "main_cause", "part_block", "table_lines", "cause_lines", "cell"]
 
 #: The link parameters of a DH row, in table order: a and d in metres, alpha and theta (the
 #: offset) in radians.
 LINK_PARAMS = ("a", "alpha", "d", "theta")
-_SENSE_PARAMS = ("joint", "sign")
+#: What a difference about a row's joint is about: which reading drives it, its sign, readings
+#: taken as degrees.
+SENSE_PARAMS = ("joint", "sign", "scale")
 #: The rows of a DH table (the five frames).
 TABLE_ROWS = 5
 _HEADERS = {"a": "a (m)", "alpha": "α (rad)", "d": "d (m)", "theta": "θ offset (rad)"}
+#: Smaller numbers are written 0 in a table (metres or radians: rounding of the fit).
+_ZERO = 1e-9
 _COUNT = re.compile(r"^(\d+ of \d+ [a-z]+)")
 
 
@@ -251,10 +255,10 @@ def part_causes(part) -> List[Cause]:
     """The causes of one part (a PartResult or a --json part dict), each once, most important
     first: the causes of failed checks, those explaining more checks first, then in the order
     the checks come; then one entry for each failed check no cause explains; then the advice
-    (and the advice checks no cause explains).  In a Q5 part with a table, a failed check's
-    cause is sentences joined with '; ' (the table's mistakes, each kind once): each sentence
-    (a difference's words found in it, else what lies between '; ') is a cause; when no failed check has a cause, the table's differences are the
-    causes of its level (a) check."""
+    (and the advice checks no cause explains).  In a Q5 part with a table, a check's cause is
+    sentences joined with '; ' (the table's mistakes, each kind once): each sentence (a
+    difference's words found in it, else what lies between '; ') is a cause; when no failed
+    check has a cause, the table's differences are the causes of its level (a) check."""
     views = _views(part)
     table = part_table(part)
     order: List[Cause] = []
@@ -274,7 +278,7 @@ def part_causes(part) -> List[Cause]:
         if not v.cause or v.status == "pass":
             continue
         words = [d.words for d in table.differences] if table is not None else []
-        for text in (_sentences(v.cause, words) if table is not None and _failing(v) else [v.cause]):
+        for text in (_sentences(v.cause, words) if table is not None else [v.cause]):
             add(text, v, v.status == "advice")
     if table is not None and decisive is not None and not any(_failing(v) and v.cause for v in views):
         for d in table.differences:
@@ -310,8 +314,8 @@ def cause_lines(causes: Sequence[Cause]) -> List[str]:
         same = [c for c in fails[i:] if c.text and c.checks == fails[i].checks]
         if fails[i].text and len(same) > 1:
             # causes that explain the same checks (the sentences of a table's cause): the checks once
-            named = "; ".join("%s: %s" % (n, w) if w else n for n, w in fails[i].checks)
-            out.append("- %s, because of:" % named)
+            named = " and ".join("%s (%s)" % (n, w) if w else n for n, w in fails[i].checks)
+            out.append("- These explain %s:" % named)
             out += ["    - %s" % c.text.rstrip(".") for c in same]
             fails = fails[:i + 1] + [c for c in fails[i + 1:] if c not in same]
         else:
@@ -344,8 +348,9 @@ def _number(value, param: str) -> str:
         if abs(k - round(k)) < 1e-6 and abs(round(k)) <= 4:
             return {0: "0", 1: "π/2", -1: "-π/2", 2: "π", -2: "-π", 3: "3π/2", -3: "-3π/2", 4: "2π",
                     -4: "-2π"}[int(round(k))]
-    text = "%.4g" % v
-    return "0" if text in ("-0", "0") else text
+    if abs(v) < _ZERO:
+        return "0"
+    return "%.4g" % v
 
 
 def _joint(row: Optional[TableRow]) -> str:
@@ -375,10 +380,10 @@ def table_lines(table: DHTable) -> List[str]:
     for row in table.student:
         ref = table.reference_row(row.row)
         whole = [d for d in table.differences if d.touches(row.row, ("form",)) or
-                 (d.row is None and d.param not in LINK_PARAMS + _SENSE_PARAMS)]
+                 (d.row is None and d.param not in LINK_PARAMS + SENSE_PARAMS)]
         cells = [str(row.row)]
-        sense = [d for d in table.differences if d.touches(row.row, _SENSE_PARAMS)]
-        text = _joint(row)
+        sense = [d for d in table.differences if d.touches(row.row, SENSE_PARAMS)]
+        text = _joint(row) + (" in degrees" if any(d.param == "scale" for d in sense) else "")
         if sense or (whole and ref is not None and (ref.joint, ref.sign) != (row.joint, row.sign)):
             text = "**%s** (%s)" % (text, _joint(ref) if ref is not None else
                                     _number(sense[0].reference, "joint") if sense else "-")

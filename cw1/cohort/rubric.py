@@ -59,8 +59,6 @@ RODRIGUES = ("rotation_vector", "also_classical")
 #: The part's property check a table entry of each Q5 part is decided by, by default.
 TABLE_CHECKS = {"q5b": "5b geometry (a)", "q5d": "5d DH frames (a)"}
 _TABLE_KEYS = ("check", "frames", "joints", "links")
-#: The differences about a row's joint: which reading drives it, its sign, readings as degrees.
-_SENSE = ("joint", "sign", "scale")
 _PKG = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 _FILE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.+-]*$")
 
@@ -146,7 +144,7 @@ class TableMarks:
             return got
         for row in rows:
             mine = [d for d in diffs if d.row is None or d.row == row.row]
-            if not any(d.param in _SENSE for d in mine):
+            if not any(d.param in feedback.SENSE_PARAMS for d in mine):
                 got["joints"] += self.joints / n
             taken = set()
             for d in mine:
@@ -154,7 +152,7 @@ class TableMarks:
                     taken.add(d.param)
                 elif d.param == "form" and d.student == "millimetres":
                     taken |= {"a", "d"}
-                elif d.param not in _SENSE:
+                elif d.param not in feedback.SENSE_PARAMS:
                     taken |= set(feedback.LINK_PARAMS)
             for param, marks in self.links:
                 if param not in taken and row.value(param) is not None:
@@ -275,7 +273,8 @@ def _table_marks(part: str, value, where: str) -> TableMarks:
                          "theta: N}}, got %r" % (where, value))
     extra = set(value) - set(_TABLE_KEYS)
     if extra:
-        raise ValueError("%s: unknown key %s (%s)" % (where, ", ".join(sorted(map(str, extra))), ", ".join(_TABLE_KEYS)))
+        raise ValueError("%s: unknown key %s (%s)"
+                         % (where, ", ".join(sorted(map(str, extra))), ", ".join(_TABLE_KEYS)))
     check = value.get("check", TABLE_CHECKS[part])
     levels = [c for c in KNOWN_CHECKS[part] if c.endswith(("(a)", "(b)"))]
     if check not in levels:
@@ -286,7 +285,8 @@ def _table_marks(part: str, value, where: str) -> TableMarks:
         bad = set(links_in) - set(feedback.LINK_PARAMS)
         if bad or not links_in:
             raise ValueError("%s.links: expected marks of the parameters %s, got the keys %s"
-                             % (where, ", ".join(feedback.LINK_PARAMS), ", ".join(sorted(map(str, links_in))) or "none"))
+                             % (where, ", ".join(feedback.LINK_PARAMS),
+                                ", ".join(sorted(map(str, links_in))) or "none"))
         links = tuple((p, _number(links_in[p], "%s.links.%s" % (where, p))) for p in feedback.LINK_PARAMS
                       if p in links_in)
     else:

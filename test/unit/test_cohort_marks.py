@@ -2,9 +2,12 @@
 import json
 import re
 
+import numpy as np
 import pytest
 
+import kdl_ref
 import result_fixtures as F
+from cw1 import checking as ck
 from cw1.checking import feedback
 from cw1.cohort import results, rubric as rb
 from cw1.cohort.rubric import format_marks, load_rubric, parse_text
@@ -236,7 +239,7 @@ def test_table_marks_edges():
     # a frame not published earns nothing of its row; a reading as degrees takes the joint mark
     part = F.pattern("one_length")
     part["table"]["student"][4].update(form="no frames", a=None, alpha=None, d=None, theta=None)
-    part["table"]["differences"].append(F.diff(3, "scale", 0.0174, 1.0, "the reading of arm_joint_3 treated as degrees"))
+    part["table"]["differences"].append(F.diff(3, "scale", 0.0174, 1.0, "arm_joint_3 read as degrees"))
     expected = found + 4 * (t.frames + t.joints + sum(links.values())) / 5 - t.joints / 5 - links["d"] / 5
     assert r.part_marks("q5b", part) == pytest.approx(expected)
     breakdown = r.part_breakdown("q5b", part)
@@ -305,3 +308,59 @@ def test_result_tables_are_read_tolerantly():
     assert [(d.row, d.param) for d in res.table("q5b").differences] == [(1, "d")]
     assert res.table("q5d") is None and "table" not in res.parts["q5d"]   # read as an older result
     assert res.table("q4_zyx") is None and res.table("q4_rotmat") is None
+
+
+# ------------------------------------------------------------------------------------------
+# the marks of tables the checker's own library reads off PyKDL frames
+# ------------------------------------------------------------------------------------------
+PI = F.PI
+FIGURE = {"a": [0, 0.155, 0.135, 0, 0], "alpha": [-PI / 2, 0, 0, -PI / 2, 0], "d": [0.147, 0, 0, 0, 0.218],
+          "theta": [0, -PI / 2, 0, -PI / 2, 0]}
+# the figure's arm as modified (Craig) DH: each a and alpha one row later
+CRAIG = {"a": [0, 0, 0.155, 0.135, 0], "alpha": [0, -PI / 2, 0, 0, -PI / 2], "d": [0.147, 0, 0, 0, 0.218],
+         "theta": [0, -PI / 2, 0, -PI / 2, 0]}
+
+
+def checked_5b(table, **kw):
+    """The q5b --json part the checker gives a node publishing PyKDL's frames of ``table``
+    (its level checks with the causes joined as the checker joins them, and the table)."""
+    rng = np.random.default_rng(5)
+    obs = [("r%d" % i, q, kdl_ref.table_frames(table, q, **kw)) for i, q in enumerate(rng.uniform(-2, 2, (20, 5)))]
+    home = kdl_ref.table_frames(table, np.zeros(5), **kw)[:, :3, 3]
+    checks = ck.grade_5b("Q5b", obs, home=home)
+    notes, tab = ck.frames_diagnosis("5b", obs, home=home)
+    for c in checks:
+        if c.status != ck.PASS and notes:
+            c.diagnosis = "; ".join(notes)
+    found = ck.Check("Q5b", "frames found", ck.PASS, "five frames")
+    return json.loads(json.dumps(ck.PartResult("q5b", True, ["A1"], [found] + checks, table=tab).to_json()))
+
+
+def changed(**values):
+    return {k: values.get(k, v) for k, v in FIGURE.items()}
+
+
+@pytest.mark.parametrize("name,table,kw,expected", [
+    ("right", FIGURE, {}, lambda found, t, ln: found + t.marks + 3),
+    ("backwards", FIGURE, {"signs": (-1,) * 5}, lambda found, t, ln: found + t.frames + sum(ln.values())),
+    ("one length", changed(d=[0.075, 0, 0, 0, 0.218]), {},
+     lambda found, t, ln: found + t.frames + t.joints + sum(ln.values()) - ln["d"] / 5),
+    ("backwards, two lengths", changed(d=[0.075, 0, 0, 0, 0.218], a=[0, 0.15, 0.135, 0, 0]), {"signs": (-1,) * 5},
+     lambda found, t, ln: found + t.frames + sum(ln.values()) - (ln["d"] + ln["a"]) / 5),
+    # row 1 reads as both conventions: its a, d, theta offset are the figure's, its alpha is not
+    ("modified", CRAIG, {"craig": True}, lambda found, t, ln: found + t.frames + t.joints + (ln["a"] + ln["d"] +
+                                                                                            ln["theta"]) / 5),
+    ("degrees", FIGURE, {"scale": PI / 180}, lambda found, t, ln: found + t.frames + sum(ln.values())),
+])
+def test_marks_of_tables_read_off_frames(name, table, kw, expected):
+    r, found, t, links, model = default_q5b_marks()
+    part = checked_5b(table, **kw)
+    assert part["verdict"] == ("pass" if name == "right" else "fail")
+    assert r.part_marks("q5b", part) == pytest.approx(expected(found, t, links))
+    # every cause of the part once in its feedback, under the check it explains
+    block = "\n".join(feedback.part_block("Q5b", part, part["verdict"]))
+    for c in part["checks"]:
+        if c["status"] == "fail":
+            assert c["cause"] or name == "right"
+    for cause in feedback.part_causes(part):
+        assert block.count(cause.text or cause.checks[0][0]) == 1, cause

@@ -2,7 +2,7 @@
 table beside the reference, one screen for a student with every part wrong."""
 import re
 
-import pytest
+import markdown
 
 import result_fixtures as F
 from cw1 import checking as ck
@@ -60,7 +60,7 @@ def test_the_geometry_cause_sentence_by_sentence():
     assert [c.text for c in causes] == [F.EVERY_JOINT, F.D1, F.A2, "stamped with Time.now()", ""]
     assert all(c.checks == [("5b geometry (a)", "8 of 21 properties")] for c in causes[:3])
     assert causes[-1].advice and causes[-1].checks == [("5b model (b)", "frames differ")]
-    assert feedback.cause_lines(causes)[:4] == ["- 5b geometry (a): 8 of 21 properties, because of:",
+    assert feedback.cause_lines(causes)[:4] == ["- These explain 5b geometry (a) (8 of 21 properties):",
                                                 "    - " + F.EVERY_JOINT, "    - " + F.D1, "    - " + F.A2]
     # one sentence that goes on after '; ' stays one
     assert [c.text for c in feedback.part_causes(F.pattern("modified"))] == [F.MODIFIED, ""]
@@ -99,9 +99,10 @@ def test_table_cells_beside_the_reference():
     assert lines[2] == "| 1 | +arm_joint_1 | 0 | **0** (-π/2) | 0.147 | 0 | **modified** (standard) |"
     assert lines[3] == "| 2 | +arm_joint_2 | **0** (0.155) | **-π/2** (0) | 0 | -π/2 | **modified** (standard) |"
     # a joint that drives nothing, an undefined angle, a number that is not a multiple of pi/2
+    # (the rounding of a fit, 1e-12 m, is 0; 2 µm is not)
     t = feedback.read_table({"student": [{"row": 1, "joint": None, "a": 0.0331, "alpha": 0.3, "d": 1e-12,
-                                          "theta": None}]})
-    assert feedback.table_lines(t)[2] == "| 1 | none | 0.0331 | 0.3 | 1e-12 | - |"
+                                          "theta": None}, {"row": 2, "joint": "several", "a": 2e-6}]})
+    assert feedback.table_lines(t)[2:] == ["| 1 | none | 0.0331 | 0.3 | 0 | - |", "| 2 | several | 2e-06 | - | - | - |"]
 
 
 def every_part_wrong():
@@ -183,11 +184,11 @@ def test_checker_report_summary_fits_one_screen():
 
 
 def test_report_renders_as_markdown():
-    markdown = pytest.importorskip("markdown")
     rec = StudentRecord("7", status="graded", part_states={p: "checked" for p in RUBRIC.part_keys})
     html = markdown.markdown(student_report(rec, parse_result(F.result(every_part_wrong()[0])), RUBRIC),
                              extensions=["tables"])
     assert html.count("<table>") == 1 + 2                                 # the parts, two DH tables
     assert "<strong>-arm_joint_1</strong> (+arm_joint_1)" in html
-    assert re.search(r"because of:\s*<ul>\s*<li>every joint turns the other way", html)   # a nested list
+    # a nested list
+    assert re.search(r"explain 5b geometry \(a\) \(8 of 21 properties\):\s*<ul>\s*<li>every joint turns", html)
     assert '<a href="result.json">' in html
