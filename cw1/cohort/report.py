@@ -13,6 +13,7 @@ from __future__ import annotations
 from typing import Dict, List, Optional
 
 from cw1.checking import feedback
+from cw1.checking.q4 import GIBBS
 from cw1.checking.results import PART_LABELS
 
 from .results import CheckerResult, StudentRecord
@@ -44,12 +45,18 @@ _cell = feedback.cell
 
 
 def _lost(rubric: Rubric, part: str, entry: dict) -> List[str]:
-    """'Marks not earned: random (8 of 8), DH table: joints (5 of 5).' ([] when none is lost)."""
+    """'Marks not earned: random (8 of 8), DH table: joints (5 of 5).' ([] when none is lost),
+    and what the rubric accepts that the checker calls a mistake."""
+    out = []
+    if part == "q4_rodrigues" and rubric.rodrigues == "also_classical" and \
+            any(GIBBS in str(c.get("cause", "")).split("; or ") for c in entry.get("checks") or ()):
+        out.append("The rubric accepts the classical Rodrigues parameters tan(θ/2)·u for \"Rodrigues\": "
+                   "the checks they explain earn their marks.")
     lost = [(name, marks - got, marks) for name, got, marks in rubric.part_breakdown(part, entry) if got < marks - 1e-9]
-    if not lost:
-        return []
-    return ["Marks not earned: %s." % ", ".join("%s (%s of %s)" % (name, format_marks(m), format_marks(total))
-                                                for name, m, total in lost)]
+    if lost:
+        out.append("Marks not earned: %s." % ", ".join("%s (%s of %s)" % (name, format_marks(m), format_marks(total))
+                                                       for name, m, total in lost))
+    return out
 
 
 def _build_lines(record: StudentRecord):

@@ -9,7 +9,7 @@ from cw1 import checking as ck
 from cw1.checking import feedback
 from cw1.cohort.report import student_report
 from cw1.cohort.results import StudentRecord, parse_result
-from cw1.cohort.rubric import load_rubric
+from cw1.cohort.rubric import load_rubric, parse_text
 from cw1_ros.checker.report import CheckRun, ProcessInfo, report_lines
 
 RUBRIC = load_rubric()
@@ -192,3 +192,19 @@ def test_report_renders_as_markdown():
     # a nested list
     assert re.search(r"explain 5b geometry \(a\) \(8 of 21 properties\):\s*<ul>\s*<li>every joint turns", html)
     assert '<a href="result.json">' in html
+
+
+def test_cohort_report_of_tan_half_theta_under_each_rodrigues_option():
+    """The cause names what the student returned under either option; with also_classical the
+    report says the rubric accepts it, and no marks of the part are lost."""
+    rec = StudentRecord("7", status="graded", part_states={p: "checked" for p in RUBRIC.part_keys})
+    res = parse_result(F.result([F.q4_part("q4_zyx"), F.gibbs_part(), F.pattern("right"), F.pattern("right", "q5d")]))
+    strict = student_report(rec, res, RUBRIC)
+    text = open(RUBRIC.source).read().replace("rodrigues: rotation_vector", "rodrigues: also_classical")
+    lenient = student_report(rec, res, parse_text(text))
+    assert "## Q4 quat2rodrigues: fail, 4 of 25 marks" in strict and "Marks not earned: random (8 of 8)" in strict
+    assert "## Q4 quat2rodrigues: fail, 25 of 25 marks" in lenient and "Marks not earned" not in lenient
+    assert "The rubric accepts the classical Rodrigues parameters" in lenient
+    assert "The rubric accepts" not in strict
+    for report in (strict, lenient):
+        assert report.count(F.GIBBS) == 1
