@@ -8,11 +8,12 @@ The comparison is copydetect's (PyPI ``copydetect``, the winnowing of MOSS):
 2. **Fingerprints.** Every k-gram (``k`` = :attr:`Settings.k` characters of the filtered text)
    is a fingerprint (copydetect's default window of 1: every k-gram is kept, so no choice
    depends on Python's per-process string hash and a run gives the same figures as the next).
-3. **Boilerplate.** With the course template (``--template``): every fingerprint of the
-   template's code.  Without it: every fingerprint found in more than
+3. **Boilerplate.** The cohort's common code: every fingerprint found in more than
    :attr:`Settings.majority` of the submissions and in at least :attr:`Settings.majority_min`
-   of them (with fewer than 4 submissions nothing is boilerplate).  Boilerplate is removed from
-   every submission before anything is compared.
+   of them (what most students write the same way, a right DH table among it, is no sign of
+   copying; with fewer than 4 submissions nothing is common).  With the course template
+   (``--template``), also every fingerprint of the template's code.  Boilerplate is removed
+   from every submission before anything is compared.
 4. **Pairs.** A submission's fingerprints are the union over its files.  For a pair (A, B):
    ``shared`` = the fingerprints in both; ``share_a`` = shared / A's fingerprints (the part of
    A's own code, template left out, also found in B), ``share_b`` likewise; the pair's score is
@@ -113,13 +114,16 @@ class Pair:
 @dataclass
 class Comparison:
     """The result of :func:`compare_cohort`: the submissions by key, every pair (highest score
-    first), the boilerplate ("template" or "cohort", and how many fingerprints), the settings
-    and the seconds of each step ("tokenise", "compare")."""
+    first), the boilerplate ("template": the template's and the cohort's common code, or
+    "cohort": the common code alone), how many fingerprints it has in all and how many of them
+    are the cohort's common code, the settings and the seconds of each step ("tokenise",
+    "compare")."""
 
     submissions: Dict[str, Submission]
     pairs: List[Pair]
     boilerplate: str
     boilerplate_count: int
+    common_count: int
     settings: Settings
     seconds: Dict[str, float]
 
@@ -203,10 +207,12 @@ def compare_cohort(files_by_key: Dict[str, Dict[str, str]], template: Optional[D
     for key in sorted(files_by_key):
         files = fingerprint_files(files_by_key[key], settings.k)
         subs[key] = Submission(key, files, _union(files))
+    boiler = majority_fingerprints(subs.values(), settings.majority, settings.majority_min)
+    common = len(boiler)
+    how = "cohort"
     if template is not None:
-        boiler, how = template_fingerprints(template, settings.k), "template"
-    else:
-        boiler, how = majority_fingerprints(subs.values(), settings.majority, settings.majority_min), "cohort"
+        boiler |= template_fingerprints(template, settings.k)
+        how = "template"
     for s in subs.values():
         _remove(s, boiler)
     t1 = time.perf_counter()
@@ -223,7 +229,7 @@ def compare_cohort(files_by_key: Dict[str, Dict[str, str]], template: Optional[D
             pairs.append(Pair(a, b, shared, share_a, share_b, flagged))
     pairs.sort(key=lambda p: (-p.score, -p.shared, p.a, p.b))
     t2 = time.perf_counter()
-    return Comparison(subs, pairs, how, len(boiler), settings, {"tokenise": t1 - t0, "compare": t2 - t1})
+    return Comparison(subs, pairs, how, len(boiler), common, settings, {"tokenise": t1 - t0, "compare": t2 - t1})
 
 
 def _raw_slices(fp, idx: List[int]) -> np.ndarray:

@@ -97,12 +97,13 @@ def write_report(out: str, folders: Dict[str, str], template: Optional[Dict[str,
                pair_page(pair, regions(comparison, a, b), names, shared(mistakes.get(a), mistakes.get(b)),
                          "the template" if comparison.boilerplate == "template" else "the cohort's common code"))
     s = settings
+    common = "code found in more than %s of the submissions and in at least %d (%d fingerprints)" % (
+        percent(s.majority), s.majority_min, comparison.common_count)
     if comparison.boilerplate == "template":
-        boiler = "the course template%s (%d fingerprints), left out of every submission" % (
-            " " + template_label if template_label else "", comparison.boilerplate_count)
+        boiler = "the course template%s and %s, left out of every submission (%d fingerprints in all)" % (
+            " (%s)" % template_label if template_label else "", common, comparison.boilerplate_count)
     else:
-        boiler = ("no template given: code found in more than %s of the submissions (and in at least %d) is left "
-                  "out (%d fingerprints)" % (percent(s.majority), s.majority_min, comparison.boilerplate_count))
+        boiler = "no template given: %s, left out of every submission" % common
     n = len(comparison.submissions)
     seconds = time.perf_counter() - t0
     facts = {
@@ -126,4 +127,4 @@ def write_report(out: str, folders: Dict[str, str], template: Optional[Dict[str,
     return {"students": n, "pairs": len(comparison.pairs), "flagged": len(comparison.flagged),
             "listed": len(listed), "groups": len(groups), "not_compared": dict(not_compared),
             "seconds": round(time.perf_counter() - t0, 3), "steps": comparison.seconds,
-            "ranking": [(p.a, p.b) for p in comparison.pairs]}
+            "ranking": [(p.a, p.b) for p in comparison.pairs], "flagged_pairs": [(p.a, p.b) for p in comparison.flagged]}

@@ -206,3 +206,12 @@ def test_bench_cohort_quick(tmp_path):
     assert rows[2][1] == "yes"                     # both runs wrote the same gradebook
     assert set(payload["runs"]) == {"-j 1", "-j 2", "subset -j 1, sandbox", "subset -j 1, --no-sandbox"}
     assert all(r["statuses"] == {"graded": r["students"]} for r in payload["runs"].values())
+
+
+def test_bench_similarity_quick(tmp_path):
+    tables, payload = run_bench("bench_similarity", tmp_path, timeout=180)
+    _, rows = table(tables, "Part 9a - the similarity report of a generated cohort")
+    assert first_cells(rows) == ["8"] and rows[0][1] == "28"          # 8 submissions, 8 * 7 / 2 pairs
+    _, rows = table(tables, "Part 9b - how the cost grows")
+    assert all(NUMBER.match(c) for c in rows[0])
+    assert payload["runs"][0]["listed"] >= 1

@@ -171,8 +171,8 @@ def test_no_pair_of_template_code_or_independent_code_is_flagged(report):
     assert not c.submissions["frank"].hashes and not c.submissions["gina"].hashes
     assert by[("frank", "gina")].shared == 0 and not by[("frank", "gina")].flagged
     assert [(p.a, p.b) for p in c.flagged] == [("alice", "bob")]
-    # the copy: nearly all of each one's own code is in the other
-    assert by[("alice", "bob")].share_a > 0.9 and by[("alice", "bob")].share_b > 0.9
+    # the copy: at least four fifths of each one's own code is in the other
+    assert by[("alice", "bob")].share_a > 0.8 and by[("alice", "bob")].share_b > 0.8
     # independent code (the same DH numbers, the same standard formulas) stays below the flag
     for pair in (("alice", "carol"), ("alice", "dave"), ("carol", "dave"), ("bob", "carol")):
         assert by[pair].score < Settings().flag_share, pair
