@@ -343,3 +343,11 @@ def test_merge_with_similarity_compares_the_students_of_every_shard(report, tmp_
     assert os.path.isfile(os.path.join(dest, "bob", "sources.json"))           # merged with the rest
     with open(os.path.join(dest, "run.json")) as fh:
         assert sorted(json.load(fh)["students"]) == ["alice", "bob", "carol", "dave", "frank", "gina"]
+
+
+def test_without_copydetect_similarity_is_refused_before_grading(monkeypatch, capsys, tmp_path):
+    from cw1_ros.cohort import cli
+    monkeypatch.setattr(cli, "has_module", lambda name: name != "copydetect")
+    assert cli.main([str(tmp_path), "--out", str(tmp_path / "out"), "--similarity"]) == 2
+    assert "copydetect==0.5.0" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()                         # nothing graded, nothing written

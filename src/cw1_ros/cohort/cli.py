@@ -23,6 +23,7 @@ from cw1.cohort.results import read_result
 from cw1.cohort.rubric import format_marks, load_rubric, parse_text
 from cw1.cohort.unpack import Limits as IntakeLimits
 
+from ..pypi import has_module, missing_hint, rerun_in_venv
 from .grade import Settings
 from .pool import Progress, grade_all
 from .sandbox import Runner, SandboxUnavailable
@@ -215,6 +216,11 @@ def _merge(args) -> int:
 
 def main(argv=None) -> int:
     args = parse_args(argv)
+    if args.similarity and not has_module("copydetect"):
+        if argv is None:
+            rerun_in_venv("copydetect", _package_root())      # the checkout's .venv, or the active one
+        print("grade_cohort: --similarity: %s" % missing_hint("copydetect", "copydetect==0.5.0"), file=sys.stderr)
+        return EXIT_CANNOT
     if args.merge:
         return _merge(args)
     started = time.monotonic()
