@@ -10,8 +10,12 @@ import yaml
 from cw1 import dh
 from cw1.models import YOUBOT_5B, YOUBOT_5D
 
-PyKDL = pytest.importorskip("PyKDL", reason="PyKDL (python3-pykdl) is needed for the reference FK")
+try:
+    import PyKDL
+except ImportError:        # Debian's python3-pykdl: not on PyPI (make test-noetic runs the rest)
+    PyKDL = None
 KDL = PyKDL
+needs_pykdl = pytest.mark.skipif(PyKDL is None, reason="PyKDL (python3-pykdl) is needed for the reference FK")
 
 
 # ------------------------------------------------------------------------------------------
@@ -157,6 +161,7 @@ def test_link_transform_rejects_non_numeric():
 # ------------------------------------------------------------------------------------------
 # forward kinematics against PyKDL
 # ------------------------------------------------------------------------------------------
+@needs_pykdl
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_fkine_matches_pykdl_on_random_model(seed):
     rng = np.random.default_rng(seed)
@@ -171,6 +176,7 @@ def test_fkine_matches_pykdl_on_random_model(seed):
         np.testing.assert_allclose(dh.fkine_tool(model, q), tool, rtol=0, atol=1e-12)
 
 
+@needs_pykdl
 @pytest.mark.parametrize("model", [YOUBOT_5B, YOUBOT_5D], ids=["5b", "5d"])
 def test_fkine_matches_pykdl_on_youbot_models(model):
     rng = np.random.default_rng(21)
@@ -252,6 +258,7 @@ def kdl_pose(f):
     return (f.p[0], f.p[1], f.p[2], sign * x, sign * y, sign * z, sign * w)
 
 
+@needs_pykdl
 @pytest.mark.parametrize("seed", [4, 5, 6])
 def test_fkine_poses_match_pykdl_on_random_models(seed):
     rng = np.random.default_rng(seed)
@@ -326,6 +333,7 @@ def test_batch_equals_loop(N):
         np.testing.assert_allclose(frames[k], dh.fkine(model, Q[k]), rtol=0, atol=1e-13)
 
 
+@needs_pykdl
 def test_batch_on_youbot_matches_pykdl():
     rng = np.random.default_rng(52)
     arm = KdlArm(YOUBOT_5D)

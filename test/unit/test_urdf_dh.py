@@ -14,7 +14,11 @@ import sys
 import numpy as np
 import pytest
 
-PyKDL = pytest.importorskip("PyKDL")
+try:
+    import PyKDL
+except ImportError:        # Debian's python3-pykdl: not on PyPI (make test-noetic runs the rest)
+    PyKDL = None
+needs_pykdl = pytest.mark.skipif(PyKDL is None, reason="PyKDL (python3-pykdl) is the reference FK")
 
 from cw1 import dh, urdf_dh  # noqa: E402
 
@@ -173,6 +177,7 @@ def test_youbot_equals_model_5d(source):
                report.worst_axis_position, report.worst_axis_rotation) < BOUND
 
 
+@needs_pykdl
 @pytest.mark.parametrize("source", youbot_sources())
 def test_youbot_structure_from_urdf_arithmetic(source):
     """The contract's expected structure, from the URDF's numbers: d1 = 0.030 + 0.096 + 0.019,
@@ -196,6 +201,7 @@ def test_youbot_structure_from_urdf_arithmetic(source):
         np.testing.assert_allclose(F[4], kdl.pose(q), rtol=0, atol=1e-12)
 
 
+@needs_pykdl
 @pytest.mark.parametrize("source", youbot_sources())
 def test_youbot_against_kdl(source):
     model = urdf_dh.derive_dh(source, "base_link", "arm_link_ee")
@@ -216,6 +222,7 @@ FIXTURE_CHAINS = [
 ]
 
 
+@needs_pykdl
 @pytest.mark.parametrize("name,base,tip", FIXTURE_CHAINS, ids=["%s:%s-%s" % c for c in FIXTURE_CHAINS])
 def test_fixture_dh_fk_equals_kdl(name, base, tip):
     der = urdf_dh.derive(fixture(name), base, tip)
@@ -230,6 +237,7 @@ def test_fixture_dh_fk_equals_kdl(name, base, tip):
     assert np.all(der.model.offset > -math.pi) and np.all(der.model.offset <= math.pi)
 
 
+@needs_pykdl
 def test_urdf_chain_fk_equals_kdl():
     for name, base, tip in FIXTURE_CHAINS:
         chain = urdf_dh.chain_from_urdf(fixture(name), base, tip)
@@ -341,6 +349,7 @@ _NEAR_CASES = {
 }
 
 
+@needs_pykdl
 @pytest.mark.parametrize("case", sorted(_NEAR_CASES))
 @pytest.mark.parametrize("eps", [0.0, 1e-7, -1e-7])
 def test_near_degenerate_axes(case, eps):
@@ -354,6 +363,7 @@ def test_near_degenerate_axes(case, eps):
     assert np.all(errors < BOUND), errors
 
 
+@needs_pykdl
 @pytest.mark.parametrize("eps", [0.0, 1e-7, -1e-7])
 def test_tip_near_last_axis_and_base_near_z(eps):
     xml = _TWO_JOINTS.format(o1="%r 0 0.1" % eps, o2="0.3 0 0", r2="0 0 0", ot="%r 0 0.1" % eps)
@@ -366,6 +376,7 @@ def test_tip_near_last_axis_and_base_near_z(eps):
     assert np.all(errors < BOUND), errors
 
 
+@needs_pykdl
 def test_last_frame_follows_the_tip_z():
     """Tip frame upside down relative to the last axis: z_n = -z_{n-1} (alpha_n = pi), tool = I."""
     xml = _TWO_JOINTS.replace('<origin xyz="{ot}"/>', '<origin xyz="{ot}" rpy="3.141592653589793 0 0"/>').format(
