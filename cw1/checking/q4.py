@@ -789,8 +789,9 @@ def describe_failures(service: str, failing: Sequence[Tuple[Sequence[float], obj
         return "; ".join(hang) or notes[0], notes
     value, answer = numeric[0]
     text = ("answers that are no simple change of the right ones (order, signs, scale, the inverse, one "
-            "answer for all): for %s the answer is %s, the right one %s"
-            % (format_numbers(value), format_numbers(answer), format_numbers(_expected_answer(service, value))))
+            "answer for all): for %s %s the answer is %s, the right one %s"
+            % ("the matrix" if service == "rotmat2quat" else "q =", format_numbers(value), format_numbers(answer),
+               format_numbers(_expected_answer(service, value))))
     top = max((c for w, c in counts.items() if w not in hang), default=0)
     if top >= 2:            # a change that explains some of the cases: named first, with how many
         rank = ranking or {}

@@ -57,7 +57,8 @@ def test_the_next_program_starts_only_when_every_program_of_the_part_ended(sessi
     assert (row.name, row.status) == ("program", ck.ADVICE)
     assert row.summary == ("graded %s, another program of the package: %s (exit status 1) ended before the part "
                            "appeared" % (STAYS, DIES))
-    assert row.diagnosis.startswith("NameError: youbot_dh")
+    assert row.diagnosis.startswith("%s ended before the part appeared: NameError: youbot_dh" % DIES)
+    assert row.diagnosis.endswith("; %s was graded instead" % STAYS)
 
 
 def test_every_fallback_tried_in_order_then_none(session):

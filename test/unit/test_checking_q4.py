@@ -634,7 +634,7 @@ def test_answers_no_change_explains_get_an_example_in_numbers():
     expected = ck.format_numbers(scipy_rotvec(CASES[first].value))
     assert checks[ck.RANDOM].diagnosis == (
         "answers that are no simple change of the right ones (order, signs, scale, the inverse, one answer for "
-        "all): for %s the answer is %s, the right one %s" % (ck.format_numbers(CASES[first].value),
+        "all): for q = %s the answer is %s, the right one %s" % (ck.format_numbers(CASES[first].value),
                                                              ck.format_numbers(ans[first]), expected))
 
 

@@ -245,9 +245,11 @@ class Session:
                 result = self.results.get(key)
                 if result is None or not result.found:
                     continue
+                first = tried[0][0]
                 row = ck.Check(result.checks[0].part if result.checks else ck.PART_LABELS[key], "program", ck.ADVICE,
                                "graded %s, another program of the package: %s ended before the part appeared"
-                               % (graded, ended), diagnosis=tried[0][0].cause())
+                               % (graded, ended), diagnosis="%s ended before the part appeared: %s; %s was graded "
+                               "instead" % (first.command.text, first.cause(), graded))
                 result.checks.insert(min(1, len(result.checks)), row)
 
     def _choose_sets(self, sets):
