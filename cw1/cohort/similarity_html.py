@@ -62,7 +62,7 @@ def _page(title: str, body: List[str]) -> str:
 def _who(key: str, names: Dict[str, str], prefix: str = "") -> str:
     name = names.get(key, "")
     label = _e(key) + (" (%s)" % _e(name) if name else "")
-    return "<a href=\"%s%s/report.md\">%s</a>" % (prefix, _e(key), label)
+    return "<a href=\"%s%s/report.html\">%s</a>" % (prefix, _e(key), label)
 
 
 def _mistake_list(mistakes: Sequence) -> str:
