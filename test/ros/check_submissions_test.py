@@ -195,14 +195,57 @@ class CheckSubmissionsTest(unittest.TestCase):
         got = self.assert_part(parts, "q5b", "fail", words={KINEMATICS["q5b"]: ["without rotation"]})
         self.assertEqual(got[KINEMATICS["q5b"]]["status"], "fail")
         got = self.assert_part(parts, "q5d", "fail", words={KINEMATICS["q5d"]: [
-            "arm_joint_1 and arm_joint_5 turned the other way", "d1: frame 1 is 0.1470 m", "d5: frame 5 is 0.2180 m"]})
+            "arm_joint_1 and arm_joint_5 turned the other way",
+            "d1 = 0.147 m; in the URDF the axis of arm_joint_2 is 0.145 m above base_link"]})
         self.assertEqual(got[KINEMATICS["q5d"]]["status"], "fail")
+        # d5 = 0.218 puts frame 5 on joint 5's axis: level (a) accepts it, so it is no cause
+        self.assertNotIn("d5", got[KINEMATICS["q5d"]]["cause"], self.out)
         got = self.assert_part(parts, "q4_rodrigues", "fail",
                                words={"random": ["classical Rodrigues parameters tan(theta/2)", "not the rotation vector"]})
         self.assertEqual(got["random"]["status"], "fail")
         rc, parts, _ = self.check((B % "cw1q5b_node_theta1",))
         self.assertEqual(rc, 0, self.out)
         self.assert_part(parts, "q5b", "pass", {"5b model (b)": "advice"}, {"5b model (b)": ["azimuth 90 deg"]})
+
+    def assert_table(self, part, causes, differences):
+        """The part's level (a) fails with exactly these causes (joined by "; "), and its --json
+        table holds five student rows, five reference rows and these (row, param) differences."""
+        check = {c["name"]: c for c in part["checks"]}[KINEMATICS[part["part"]]]
+        self.assertEqual(check["status"], "fail", self.out)
+        self.assertEqual(check["cause"], "; ".join(causes), self.out)
+        table = part["table"]
+        self.assertEqual([r["row"] for r in table["student"]], [1, 2, 3, 4, 5], self.out)
+        self.assertEqual([r["row"] for r in table["reference"]], [1, 2, 3, 4, 5], self.out)
+        self.assertEqual({(d["row"], d["param"]) for d in table["differences"]}, set(differences), self.out)
+        return table
+
+    def test_several_mistakes_at_once_are_all_named(self):
+        rc, parts, _ = self.check((B % "cw1q5b_node_backwards", D % "cw1q5d_node_a4zero"))
+        self.assertEqual(rc, 1, self.out)
+        self.assert_part(parts, "q5b", "fail")
+        self.assert_table(parts["q5b"], [
+            "every joint turns the other way: θi − qi (polarity: the frames follow arm_joint_1 .. arm_joint_5 "
+            "turned the other way)", "d1 = 0.075 m; the figure's is 0.147 m", "d5 = 0.2 m; the figure's is 0.218 m"],
+            [(i, "sign") for i in range(1, 6)] + [(1, "d"), (5, "d")])
+        self.assert_part(parts, "q5d", "fail")
+        table = self.assert_table(parts["q5d"], [
+            "d1 = 0.147 m; in the URDF the axis of arm_joint_2 is 0.145 m above base_link",
+            "a4 = 0 m; in the URDF joint 5's axis is 0.002 m off joint 4's line"], [(1, "d"), (4, "a")])
+        self.assertEqual([r["sign"] for r in table["student"]], [-1, 1, 1, 1, -1], self.out)
+        rc, parts, _ = self.check((B % "cw1q5b_node_sixrows_mm",))
+        self.assert_part(parts, "q5b", "fail")
+        table = self.assert_table(parts["q5b"], [
+            "lengths in millimetres: the frames' origins are 1000 times the arm's (tf lengths are metres)",
+            "frame 1 turns with arm_joint_1 and arm_joint_2 together; frame 2 turns with arm_joint_3; frame 3 turns "
+            "with arm_joint_4; frame 4 turns with arm_joint_5; frame 5 turns with no arm joint: the readings are "
+            "indexed by the table's row (a table with more rows than the arm has joints)"],
+            [(i, "joint") for i in range(1, 6)] + [(i, "form") for i in range(1, 6)])
+        self.assertEqual([r["joint"] for r in table["student"]],
+                         ["several", "arm_joint_3", "arm_joint_4", "arm_joint_5", None], self.out)
+        rc, parts, _ = self.check((B % "cw1q5b_node_modified",))
+        self.assert_part(parts, "q5b", "fail")
+        self.assert_table(parts["q5b"], ["modified (Craig) DH frames; the question asks for standard DH "
+                                         "(A_i = Rz(θi)·Tz(di)·Tx(ai)·Rx(αi))"], [(i, "form") for i in range(1, 5)])
 
     # --- nodes that die, raise, or start badly -------------------------------------------------
     def test_nodes_that_die_at_import_are_missing_with_their_error(self):
