@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 from itertools import product
 from typing import Dict, List, Optional, Sequence, Tuple
 
@@ -121,15 +122,20 @@ def _rows_of(model) -> List[RefRow]:
 def family_5b() -> List[List[RefRow]]:
     """The 5b tables level (a) accepts (see the module doc), YOUBOT_5B's first; theta1 and
     theta5 free (their value here: YOUBOT_5B's)."""
+    return [list(m) for m in _family_5b()]
+
+
+@lru_cache(maxsize=1)
+def _family_5b() -> Tuple[Tuple[RefRow, ...], ...]:
     base = _rows_of(YOUBOT_5B)
     out = []
     h = _PI / 2
     for al1, al2, al3, al4, th4, al5 in product((-h, h), (0.0, _PI), (0.0, _PI), (-h, h), (-h, h), (0.0, _PI)):
         d5 = YOUBOT_5B.d[4] * (1.0 if (al4 > 0) == (th4 > 0) else -1.0)
-        out.append([base[0].with_(alpha=al1, free=("theta",)), base[1].with_(alpha=al2, theta=al1),
+        out.append((base[0].with_(alpha=al1, free=("theta",)), base[1].with_(alpha=al2, theta=al1),
                     base[2].with_(alpha=al3), base[3].with_(alpha=al4, theta=th4),
-                    base[4].with_(alpha=al5, d=d5, free=("theta",))])
-    return out
+                    base[4].with_(alpha=al5, d=d5, free=("theta",))))
+    return tuple(out)
 
 
 def _next_x(r: RefRow) -> RefRow:
@@ -254,13 +260,14 @@ def _slides(student, member) -> List[RefRow]:
 
 
 def _nearest(student: Sequence[Row], family) -> List[RefRow]:
+    """The member of ``family`` nearest to the student's rows (free parameters, which the cost
+    leaves out, set to the student's values)."""
     best = None
     for member in family:
-        member = _settle_free(student, member)
         cost = _cost(student, member)
         if best is None or cost < best[0]:
             best = (cost, member)
-    return best[1]
+    return _settle_free(student, best[1])
 
 
 def _nearest_5d(student: Sequence[Row], model) -> List[RefRow]:
@@ -275,7 +282,7 @@ def _nearest_5d(student: Sequence[Row], model) -> List[RefRow]:
         for own in _FLIPS_5D[i]:
             best = None
             for before, (cost, rows) in prev.items():
-                r = _settle_free(student[i:i + 1], [_flipped(base[i], before, own)])[0]
+                r = _flipped(base[i], before, own)
                 c = _cost(student[i:i + 1], [r.with_(free=r.free + ("d",))] if i in (1, 2, 3) else [r])
                 total = (cost[0] + c[0], cost[1] + c[1])
                 if best is None or total < best[0]:
@@ -284,7 +291,7 @@ def _nearest_5d(student: Sequence[Row], model) -> List[RefRow]:
         layers.append(layer)
         prev = layer
     rows = min(prev.values(), key=lambda v: v[0])[1]
-    return _slides(student, rows)
+    return _slides(student, _settle_free(student, rows))
 
 
 # --------------------------------------------------------------------------------------------
@@ -449,7 +456,7 @@ def diagnose_table(kind: str, table: Table, model=None, failed: bool = True) -> 
         raise ValueError("kind: expected '5b' or '5d', got %r" % (kind,))
     if kind == "5d" and model is None:
         raise ValueError("diagnose_table: kind '5d' needs the reference model")
-    member = _nearest(table.rows, family_5b()) if kind == "5b" else _nearest_5d(table.rows, model)
+    member = _nearest(table.rows, _family_5b()) if kind == "5b" else _nearest_5d(table.rows, model)
     if not failed:
         return Diagnosis(kind, member)
     diffs = _compare(kind, table, member)

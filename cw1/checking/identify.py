@@ -43,7 +43,8 @@ Near-degenerate cases, the canonical choices:
   axis) it is the student's own x direction, which the next row's theta absorbs; a is signed
   (a < 0 is an x axis pointing away from the next axis);
 * candidates are tried in a fixed order (the row's own joint with +1, with -1, the same as
-  degrees, no joint, the other joints, the other joints as degrees, two joints) and the first
+  degrees, no joint, the other joints, the other joints as degrees, then -- when T_j depends on
+  two readings through first harmonics (a least-squares test) -- that pair) and the first
   whose DH residual is within POS_TOL (5e-4 m) and ANG_TOL (2e-3 rad) wins, standard before
   modified; when none does, the row is "not DH".
 """
@@ -56,7 +57,6 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from cw1 import urdf_dh
 from cw1.models import JOINT_NAMES
 
 __all__ = ["FORMS", "DEGREES", "MILLIMETRES_REACH", "RIGID_FRAME_TOL", "Row", "Table", "identify_table"]
@@ -227,7 +227,8 @@ def _rz(a):
 
 
 def _wrap(a: float) -> float:
-    return float(urdf_dh.wrap_angle(a))
+    """a [rad] wrapped to (-pi, pi] (urdf_dh.wrap_angle for one float, without numpy)."""
+    return math.pi - ((math.pi - float(a)) % (2.0 * math.pi))
 
 
 def _standard_params(M) -> Tuple[float, float, float, float, np.ndarray]:
@@ -302,15 +303,6 @@ def _drivers(j, n_joints=5):
     return out
 
 
-def _pair_drivers(n_joints=5):
-    out = []
-    for ka, kb in combinations(range(n_joints), 2):
-        for sa in (1, -1):
-            for sb in (1, -1):
-                out.append(((ka, kb), (sa, sb), 1.0))
-    return out
-
-
 def _theta(Q, joints, signs, scale) -> np.ndarray:
     th = np.zeros(len(Q))
     for k, s in zip(joints, signs):
@@ -355,7 +347,15 @@ def _row(j, T, Q, absolute, unit) -> Row:
         return other("no rotation")
     best = None
     tried = []
-    for drivers in (_drivers(j), _pair_drivers()):
+    pair = None
+    for stage in ("single", "pair"):
+        if stage == "pair":
+            # only the pair of readings T depends on (if any) is tried with its four sign pairs
+            pair = _depends_on_two(T, Q)
+            if pair is None:
+                break
+        drivers = _drivers(j) if stage == "single" else [
+            (pair, (sa, sb), 1.0) for sa in (1, -1) for sb in (1, -1)]
         for joints, signs, scale in drivers:
             theta = _theta(Q, joints, signs, scale)
             for side in ("standard", "modified"):
@@ -386,7 +386,6 @@ def _row(j, T, Q, absolute, unit) -> Row:
     free = min(tried, key=lambda f: _score(f.free))
     if _score(free.free) <= 1.0 and free.joints:
         return other("not DH", free.joints, free.signs, free.free)
-    pair = _depends_on_two(T, Q)
     if pair is not None:
         return other("not DH", pair, (1, 1))
     best_res = min(tried, key=lambda f: _score(f.residual)).residual

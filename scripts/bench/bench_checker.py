@@ -8,6 +8,10 @@ Part C1  the whole check (start a master and the nodes, find the parts, grade, s
          import; wall seconds (median of the runs), the phases, the checker's peak memory.
 Part C2  a missing part: --q5d expected with no 5d node started, against the same check
          without --q5d; the difference is what the missing part costs (compare --wait).
+Part C3  reading a Q5 node's DH table off its frames and naming its mistakes
+         (cw1.checking.frames_diagnosis, no ROS, level (a)'s verdict given) at the checker's
+         readings: a right table, tables with mistakes, the worst case (no single joint fits:
+         every candidate tried); ms per part.
 
 Each check starts its own master (the checker's `rosmaster --core`) on a free loopback port.
 The fixture stack is built once in a temporary catkin workspace.
@@ -82,6 +86,46 @@ def check_once(env, runs, options, tmp):
     return wall, phases, rss, proc.returncode, ", ".join("%s %s" % v for v in verdicts)
 
 
+def identification_part(quick):
+    """Part C3: ms per part of frames_diagnosis given level (a)'s verdict, as the checker calls it:
+    the table identified, the nearest accepted table, the causes."""
+    import numpy as np
+    from cw1 import checking as ck, dh
+    from cw1.models import YOUBOT_5B
+    arm = ck.reference_arm(str(bl.REPO / "urdf" / "youbot_arm.urdf.xacro"))
+    readings = ck.kinematics_readings(arm.chain.lower, arm.chain.upper, arm=arm)
+
+    def frames_of(model, change=lambda q: q, edit=None):
+        obs = []
+        for label, q in readings:
+            F = dh.fkine(model, change(np.asarray(q)))
+            obs.append((label, q, edit(F, q) if edit else F))
+        return obs
+
+    def two_readings(F, q):             # frame 4 of two links (a frame left out): no single joint fits
+        F = F.copy()
+        F[3] = F[3] @ dh.link_transform(0.0, -np.pi / 2, 0.05, q[4])
+        return F
+    cases = [("5b right table", "5b", frames_of(YOUBOT_5B)),
+             ("5b every joint backwards", "5b", frames_of(YOUBOT_5B, lambda q: -q)),
+             ("5b readings as degrees", "5b", frames_of(YOUBOT_5B, np.radians)),
+             ("5b frame 4 of two readings (worst case)", "5b", frames_of(YOUBOT_5B, edit=two_readings)),
+             ("5d right table", "5d", frames_of(arm.model)),
+             ("5d every joint backwards", "5d", frames_of(arm.model, lambda q: -q))]
+    table = bl.Table("Part C3 - the DH table read off a part's frames",
+                     ["part", "readings", "ms per part (median)", "ms (min)"],
+                     note="cw1.checking.frames_diagnosis with level (a)'s verdict given (the checker "
+                          "grades it first): the table identified, the nearest accepted table and the "
+                          "causes. Target: <= 50 ms a part.")
+    figures = {}
+    for label, kind, obs in cases[:2] + cases[3:4] if quick else cases:
+        failed = ck.level_a_failed(kind, obs, arm)      # graded by the checker before, not timed here
+        t = bl.time_call(ck.frames_diagnosis, kind, obs, arm, None, failed, min_time=0.5 if quick else 2.0)
+        table.add(label, len(obs), "%.1f" % (t["median"] * 1e3), "%.1f" % (t["min"] * 1e3))
+        figures[label] = {"median_s": t["median"], "min_s": t["min"], "readings": len(obs)}
+    return table, figures
+
+
 def _line(text, start):
     for line in text.splitlines():
         if line.startswith(start):
@@ -131,6 +175,9 @@ def main():
                 figures[label] = {"walls": [r[0] for r in results], "exit": results[0][3]}
             c2.print()
             tables.append(c2)
+        c3, figures["identification"] = identification_part(args.quick)
+        c3.print()
+        tables.append(c3)
         bl.save_json("bench_checker", {"machine": info, "quick": args.quick, "figures": figures,
                                        "tables": [t.as_dict() for t in tables]}, args.out_dir)
     finally:
