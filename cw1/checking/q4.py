@@ -670,7 +670,12 @@ def _permutation_words(service, perm, signs) -> str:
 def _case_features(service, value, answer, why="") -> List[str]:
     """What one wrong answer is, as changes of the right one, most specific first ([] when it is
     none of them).  answer: the numbers returned (finite or not)."""
-    a = np.asarray(answer, dtype=float)
+    try:
+        a = np.asarray(answer, dtype=float).ravel()
+    except (TypeError, ValueError):
+        return ["answers that are not numbers"]
+    if a.size != len(_COMPONENTS[service]):
+        return ["%d numbers where %d are asked" % (a.size, len(_COMPONENTS[service]))]
     if not np.isfinite(a).all():
         return [_where_not_finite(service, value, "NaN" if np.isnan(a).any() else "inf")]
     if why.startswith(_PAIR_WHY):

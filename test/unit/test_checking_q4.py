@@ -659,3 +659,10 @@ def test_every_failing_category_has_a_cause(service, fn):
         for c in grade(service, fn, request, OUT64).values():
             if c.failures:
                 assert c.diagnosis, (c.name, c.summary)
+
+
+def test_answers_of_the_wrong_size_described():
+    rng = np.random.default_rng(4)
+    ans = [tuple(rng.uniform(-1.0, 1.0, 2)) for _ in CASES]
+    checks = {c.name: c for c in ck.grade_rotation_service("quat2zyx", "Q4", CASES, ans)}
+    assert checks[ck.RANDOM].diagnosis == "2 numbers where 3 are asked"
