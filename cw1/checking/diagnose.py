@@ -252,7 +252,8 @@ def _slides(student, member) -> List[RefRow]:
         best = None
         for delta in deltas:
             trial = (r.with_(d=r.d + delta * c), nxt.with_(d=nxt.d - delta))
-            cost = _cost(student[i:i + 2], trial)
+            count, total = _cost(student[i:i + 2], trial)
+            cost = (count, delta != 0.0, total)      # a slide only when it leaves fewer differences
             if best is None or cost < best[0]:
                 best = (cost, trial)
         rows[i], rows[i + 1] = best[1]
@@ -336,8 +337,8 @@ def _joint_phrase(row: Row) -> str:
 
 
 def _list(nums) -> str:
-    nums = list(nums)
-    return ", ".join(map(str, nums[:-1])) + " and %d" % nums[-1] if len(nums) > 1 else str(nums[0])
+    """'1, 2, 3' (the frames' numbers, as the old detector wrote them)."""
+    return ", ".join(str(n) for n in nums)
 
 
 def _compare(kind, table: Table, member: Sequence[RefRow]) -> List[Difference]:

@@ -183,7 +183,7 @@ def _project_rotation(M) -> np.ndarray:
 
 
 def _inverse(F) -> np.ndarray:
-    """Inverses of (N, 4, 4) poses (rigid ones by transposition, others by np.linalg.inv)."""
+    """Inverses of (N, 4, 4) poses (rigid ones by transposition, others by the pseudo-inverse)."""
     R = F[:, :3, :3]
     err = np.abs(np.einsum("nji,njk->nik", R, R) - np.eye(3)).max(axis=(1, 2))
     out = np.empty_like(F)
@@ -194,7 +194,7 @@ def _inverse(F) -> np.ndarray:
     out[:, 3] = (0.0, 0.0, 0.0, 1.0)
     if not rigid.all():
         bad = ~rigid
-        out[bad] = np.linalg.inv(F[bad])
+        out[bad] = np.linalg.pinv(F[bad])       # a singular "pose" (all zeros) has no inverse
     return out
 
 
@@ -412,6 +412,11 @@ def identify_table(observations) -> Table:
     if F.shape[1:] != (5, 4, 4) or Q.shape[1:] != (5,):
         raise ValueError("identify_table: expected q of shape (5,) and frames of shape (5, 4, 4), got %s and %s"
                          % (Q.shape[1:], F.shape[1:]))
+    with np.errstate(all="ignore"):             # hostile frames (1e300, zeros) give inf and nan, not warnings
+        return _identify(Q, F)
+
+
+def _identify(Q, F) -> Table:
     finite = np.isfinite(F).all(axis=(2, 3))                     # (N, 5)
     origins = F[:, :, :3, 3][finite]
     unit = 1.0

@@ -147,6 +147,7 @@ def test_right_5b_tables_get_no_cause(readings, arm, name, table):
     ("the URDF table", URDF, URDF_SIGNS),
     ("frame 5 at arm_link_5", edit(URDF, d={4: 0.130}), URDF_SIGNS),
     ("x5 turned", edit(URDF, theta={4: 0.3}), URDF_SIGNS),
+    ("frame 2 slid along joint 3's axis", edit(URDF, d={1: 0.03, 2: -0.03}), URDF_SIGNS),
     ("x2 reversed", edit(URDF, a={1: -0.155}, theta={1: URDF["theta"][1] + PI, 2: URDF["theta"][2] + PI}), URDF_SIGNS),
     ("z4 reversed", edit(URDF, alpha={3: PI / 2}, theta={4: -URDF["theta"][4]}, d={4: -0.185}), (-1, 1, 1, 1, 1)),
 ])
@@ -239,6 +240,15 @@ def test_5d_a4_zero_and_a1_wrong(readings, arm):
     assert notes == ["a1 = 0.024 m; in the URDF joint 2's axis is 0.033 m off joint 1's line",
                      "a4 = 0 m; in the URDF joint 5's axis is 0.002 m off joint 4's line"]
     assert not any("d5" in n for n in notes)
+
+
+def test_5d_one_wrong_d_on_the_parallel_axes_is_the_one_named(readings, arm):
+    # joints 2, 3, 4 are parallel: frames 2 and 3 may slide along them, but a d alone that breaks
+    # the chain is named as the student wrote it, not as the slide that would absorb it
+    for i in (1, 2, 3):
+        table = edit(URDF, d={i: 0.01})
+        failed, notes, js = causes("5d", observe(readings, lambda q: table_frames(table, q, signs=URDF_SIGNS)), arm)
+        assert failed and notes == ["d%d = 0.01 m; the URDF's is 0 m" % (i + 1)]
 
 
 def test_5d_a4_zero_alone(readings, arm):
