@@ -243,3 +243,16 @@ def test_row_json():
     assert rows[2]["a"] == pytest.approx(0.135, abs=1e-12) and type(rows[2]["a"]) is float
     assert set(rows[0]["residual"]) == {"position", "angle"}
     assert rows[0]["residual"]["position"] <= 1e-12
+
+
+@pytest.mark.parametrize("name, frames", [
+    ("all zeros", lambda q: np.zeros((5, 4, 4))),
+    ("1e300 everywhere", lambda q: np.full((5, 4, 4), 1e300)),
+    ("a scaled rotation", lambda q: table_frames(FIG, q) * np.array([1.0, 1.0, 1.0, 1.0])[:, None] * 3.0),
+])
+def test_hostile_frames_are_not_rigid_rows_without_errors(name, frames):
+    with np.errstate(all="raise"):              # no warning escapes either
+        found = identify_table(observe(readings(), frames))
+    assert [r.form for r in found.rows] == ["not rigid"] * 5
+    rows = found.to_json()
+    assert all(r["a"] is None and r["residual"] == {"position": None, "angle": None} for r in rows)
