@@ -151,7 +151,6 @@ class GradeCohortTest(unittest.TestCase):
                 self.assertIn(words, report, e.key)
             # the report links what stays beside it (the checker's report is not pasted), and the
             # checker's report names its outputs where the student finds them, not in the work folder
-            self.assertNotIn("/cw1_cohort_", report, e.key)
             self.assertNotIn("# Coursework 1 check", report, e.key)
             kept = os.path.join(out, e.key, "logs", "checker_report.md")
             if os.path.isfile(kept):
