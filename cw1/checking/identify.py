@@ -30,7 +30,9 @@ Forms other than the two conventions (:data:`FORMS`):
 * ``"millimetres"``: the whole node's lengths are in millimetres -- some origin is farther than
   10 m from base_link (the youBot arm reaches 0.66 m): every length is divided by 1000 before the
   fit and every row gets this form, its convention in :attr:`Row.convention`;
-* ``"not DH"``: no DH form fits (the driver, when one makes T_j's turning part constant, is kept);
+* ``"not DH"``: no DH form fits; the driver kept is the one that makes T_j's turning part
+  constant, else the one or two readings T_j depends on (a joint turning about another axis
+  than z, two links in one frame), else none;
 * ``"no frames"``: no finite frames came for this row.
 
 Near-degenerate cases, the canonical choices:
@@ -310,23 +312,29 @@ def _theta(Q, joints, signs, scale) -> np.ndarray:
     return th
 
 
-def _depends_on_two(T, Q) -> Optional[Tuple[int, int]]:
-    """The pair of readings (ka, kb) that T depends on through first harmonics (entries in the
-    span of {1, cos, sin}(q_ka) x {1, cos, sin}(q_kb), what any composition of two rotations about
-    fixed axes gives), or None."""
+def _depends_on(T, Q) -> Optional[Tuple[int, ...]]:
+    """The fewest readings (one, else two: (k,) or (ka, kb)) that T depends on through first
+    harmonics -- entries in the span of {1, cos q_k, sin q_k}, or of {1, cos, sin}(q_ka) x
+    {1, cos, sin}(q_kb), what a rotation about any fixed axis, or two of them composed, gives --
+    by least squares within the tolerances; None when there is no such set (or too few readings)."""
     if len(Q) < 12:
         return None
     y = np.concatenate([T[:, :3, :3].reshape(len(T), 9) / ANG_TOL, T[:, :3, 3] / POS_TOL], axis=1)
-    best = None
-    for ka, kb in combinations(range(Q.shape[1]), 2):
-        fa = np.stack([np.ones(len(Q)), np.cos(Q[:, ka]), np.sin(Q[:, ka])], 1)
-        fb = np.stack([np.ones(len(Q)), np.cos(Q[:, kb]), np.sin(Q[:, kb])], 1)
-        X = (fa[:, :, None] * fb[:, None, :]).reshape(len(Q), 9)
-        coef = np.linalg.lstsq(X, y, rcond=None)[0]
-        err = float(np.max(np.abs(X @ coef - y)))
-        if err <= 1.0 and (best is None or err < best[0]):
-            best = (err, (ka, kb))
-    return best[1] if best else None
+    one = np.ones(len(Q))
+    harmonics = [np.stack([one, np.cos(Q[:, k]), np.sin(Q[:, k])], 1) for k in range(Q.shape[1])]
+    for size in (1, 2):
+        best = None
+        for ks in combinations(range(Q.shape[1]), size):
+            X = harmonics[ks[0]]
+            if size == 2:
+                X = (X[:, :, None] * harmonics[ks[1]][:, None, :]).reshape(len(Q), 9)
+            coef = np.linalg.lstsq(X, y, rcond=None)[0]
+            err = float(np.max(np.abs(X @ coef - y)))
+            if err <= 1.0 and (best is None or err < best[0]):
+                best = (err, ks)
+        if best is not None:
+            return best[1]
+    return None
 
 
 def _row(j, T, Q, absolute, unit) -> Row:
@@ -351,8 +359,8 @@ def _row(j, T, Q, absolute, unit) -> Row:
     for stage in ("single", "pair"):
         if stage == "pair":
             # only the pair of readings T depends on (if any) is tried with its four sign pairs
-            pair = _depends_on_two(T, Q)
-            if pair is None:
+            pair = _depends_on(T, Q)
+            if pair is None or len(pair) == 1:     # one reading: its candidates were tried above
                 break
         drivers = _drivers(j) if stage == "single" else [
             (pair, (sa, sb), 1.0) for sa in (1, -1) for sb in (1, -1)]
@@ -387,7 +395,7 @@ def _row(j, T, Q, absolute, unit) -> Row:
     if _score(free.free) <= 1.0 and free.joints:
         return other("not DH", free.joints, free.signs, free.free)
     if pair is not None:
-        return other("not DH", pair, (1, 1))
+        return other("not DH", pair, (1,) * len(pair))
     best_res = min(tried, key=lambda f: _score(f.residual)).residual
     return other("not DH", res=best_res)
 

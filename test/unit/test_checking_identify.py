@@ -256,3 +256,14 @@ def test_hostile_frames_are_not_rigid_rows_without_errors(name, frames):
     assert [r.form for r in found.rows] == ["not rigid"] * 5
     rows = found.to_json()
     assert all(r["a"] is None and r["residual"] == {"position": None, "angle": None} for r in rows)
+
+
+def test_a_frame_turning_about_another_axis_than_z():
+    # URDF-style link frames: joint 2 turns about y, so no DH form fits, but the reading is found
+    def frames(q):
+        links = [PyKDL.Frame.DH(FIG["a"][i], FIG["alpha"][i], FIG["d"][i], FIG["theta"][i] + q[i]) for i in range(5)]
+        links[1] = PyKDL.Frame(PyKDL.Rotation.RotY(q[1]), PyKDL.Vector(0.033, 0, 0.019))
+        return kdl_frames(links)
+    rows = identify_table(observe(readings(), frames)).rows
+    assert (rows[1].form, rows[1].joint, rows[1].a) == ("not DH", "arm_joint_2", None)
+    assert rows[0].form == "standard"
