@@ -279,7 +279,9 @@ def test_the_ranking_page_in_a_browser(report):
     assert [r for r in p.rows if r[2]] == [("alice", "bob", True)]
     assert ("q5b", "alice bob carol") in p.groups and ("q5d", "alice bob") in p.groups
     assert NOT_PROOF.split(".")[0] in dom
-    assert "script" not in p.tags
+    assert "script" not in p.tags and "link" not in p.tags and "img" not in p.tags   # nothing fetched
+    with open(page, encoding="utf-8") as fh:
+        assert "://" not in fh.read()
     side = [h for h in p.hrefs if h.startswith("similarity/")]
     assert side[0] == "similarity/alice__bob.html"
     for href in p.hrefs:                                 # every link resolves to a file of OUT
