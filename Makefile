@@ -2,6 +2,7 @@
 #   make setup   install what is missing (apt, venv), build the catkin workspace
 #   make demo    the main job: the youBot demo, headless, on the bundled bag
 #   make test    setup, then every pytest and rostest test (non-zero on any failure)
+#   make test-noetic  the ROS-free tests on Noetic's Python 3.8, numpy 1.17, scipy 1.3 (PY38=...)
 #   make bench   the benchmarks (figures, no pass/fail)
 #   make docs    the generated tables and pictures of docs/, from bench/ and demo/
 SHELL := /bin/bash
@@ -17,10 +18,10 @@ APT_PKGS := $(shell sed 's/\#.*//' $(ROOT)/debian-packages.txt | awk 'NF { print
 # catkin and every node must see Debian's Python, whatever pyenv puts on PATH.
 CLEAN_PATH := /usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin
 
-.PHONY: help setup apt venv build demo test pytest rostest bench docs clean
+.PHONY: help setup apt venv build demo test test-noetic pytest rostest bench docs clean
 
 help:
-	@sed -n '2,6p' Makefile | sed 's/^# *//'
+	@sed -n '2,7p' Makefile | sed 's/^# *//'
 
 setup: apt venv build
 
@@ -68,6 +69,38 @@ test: setup
 	$(MAKE) --no-print-directory pytest || status=1; \
 	$(MAKE) --no-print-directory rostest || status=1; \
 	exit $$status
+
+# The ROS-free tests (pytest --ros-free, see test/unit/conftest.py) on Ubuntu 20.04's Python
+# modules (requirements-noetic.txt) in a venv of a Python 3.8: PY38=/path/to/python3.8, else
+# pyenv's newest 3.8, else python3.8 on PATH. Without one it says so and exits 0, running nothing.
+NOETIC_VENV := $(ROOT)/build/noetic-venv
+PY38 ?=
+
+test-noetic:
+	@py="$(PY38)"; \
+	if [ -z "$$py" ]; then \
+	  py=$$(ls -d $${PYENV_ROOT:-$$HOME/.pyenv}/versions/3.8.*/bin/python3.8 2>/dev/null | sort -V | tail -n 1); \
+	  [ -n "$$py" ] || py=$$(command -v python3.8 || true); \
+	  if [ -z "$$py" ] || ! "$$py" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 8))' 2>/dev/null; then \
+	    echo "test-noetic: no Python 3.8 here (none in pyenv, none on PATH): the ROS-free tests were NOT run on"; \
+	    echo "test-noetic: Noetic's Python; name one with: make test-noetic PY38=/path/to/python3.8"; \
+	    exit 0; \
+	  fi; \
+	elif ! "$$py" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 8))'; then \
+	  echo "test-noetic: PY38=$$py is not a Python 3.8"; exit 1; \
+	fi; \
+	want="$$("$$py" -c 'import sys; print(sys.executable)') $$(sha256sum < requirements-noetic.txt | cut -c1-16)"; \
+	if [ "$$(cat $(NOETIC_VENV)/.requirements.stamp 2>/dev/null)" != "$$want" ]; then \
+	  echo "test-noetic: making $(NOETIC_VENV) from $$py with requirements-noetic.txt"; \
+	  rm -rf $(NOETIC_VENV) && "$$py" -m venv $(NOETIC_VENV) && \
+	  env -u PYTHONPATH $(NOETIC_VENV)/bin/python -m pip install --disable-pip-version-check \
+	    -r requirements-noetic.txt > $(NOETIC_VENV)/pip.log 2>&1 \
+	  || { tail -n 30 $(NOETIC_VENV)/pip.log; echo "test-noetic: pip failed, see $(NOETIC_VENV)/pip.log"; exit 1; }; \
+	  echo "$$want" > $(NOETIC_VENV)/.requirements.stamp; \
+	fi; \
+	echo "== pytest --ros-free: test/unit on $$(env -u PYTHONPATH $(NOETIC_VENV)/bin/python -c \
+	  'import sys, numpy, scipy; print("Python", sys.version.split()[0], "numpy", numpy.__version__, "scipy", scipy.__version__)')"; \
+	env -u PYTHONPATH PATH=$(NOETIC_VENV)/bin:$$PATH $(NOETIC_VENV)/bin/python -m pytest --ros-free -p no:cacheprovider
 
 pytest:
 	@echo "== pytest: test/unit"
