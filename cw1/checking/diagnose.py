@@ -328,12 +328,14 @@ def _angle_words(kind, param, i, s, r) -> str:
     return "α%d = %s; %s is %s" % (i, _rad(s), whose, _rad(r))
 
 
-def _joint_phrase(row: Row) -> str:
+def _joint_phrase(row: Row, short: bool = False) -> str:
+    """'frame 4 turns with arm_joint_5' (short: 'frame 4 with arm_joint_5')."""
+    head = "frame %d %s" % (row.row, "with" if short else "turns with")
     if not row.joints:
-        return "frame %d turns with no arm joint" % row.row
+        return head + " no arm joint"
     if len(row.joints) > 1:
-        return "frame %d turns with %s together" % (row.row, " and ".join(JOINT_NAMES[k] for k in row.joints))
-    return "frame %d turns with %s" % (row.row, JOINT_NAMES[row.joints[0]])
+        return "%s %s together" % (head, " and ".join(JOINT_NAMES[k] for k in row.joints))
+    return "%s %s" % (head, JOINT_NAMES[row.joints[0]])
 
 
 def _list(nums) -> str:
@@ -421,17 +423,16 @@ def _causes(kind, table: Table, diffs: List[Difference], member) -> List[str]:
     joint_rows = sorted({d.row for d in diffs if d.param == "joint"})
     if joint_rows:
         rows = {r.row: r for r in table.rows}
-        phrases = [_joint_phrase(rows[j]) for j in joint_rows]
+        phrases = [_joint_phrase(rows[j], short=k > 0) for k, j in enumerate(joint_rows)]
         shifted = any(rows[j].joints and max(rows[j].joints) > j - 1 for j in joint_rows)
-        text = "; ".join(phrases)
+        text = ", ".join(phrases)                       # one sentence: a report splits causes at "; "
         if shifted:
             text += ": the readings are indexed by the table's row (a table with more rows than the arm has joints)"
         out.append(text)
     signs = [d.row for d in diffs if d.param == "sign"]
     if signs:
         if len(signs) == 5:
-            out.append("every joint turns the other way: θi − qi (polarity: the frames follow arm_joint_1 .. "
-                       "arm_joint_5 turned the other way)")
+            out.append("every joint turns the other way: θi − qi where the table has θi + qi")
         else:
             words = " and ".join("arm_joint_%d" % j for j in signs)
             note = ""

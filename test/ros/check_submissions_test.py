@@ -224,8 +224,8 @@ class CheckSubmissionsTest(unittest.TestCase):
         self.assertEqual(rc, 1, self.out)
         self.assert_part(parts, "q5b", "fail")
         self.assert_table(parts["q5b"], [
-            "every joint turns the other way: θi − qi (polarity: the frames follow arm_joint_1 .. arm_joint_5 "
-            "turned the other way)", "d1 = 0.075 m; the figure's is 0.147 m", "d5 = 0.2 m; the figure's is 0.218 m"],
+            "every joint turns the other way: θi − qi where the table has θi + qi",
+            "d1 = 0.075 m; the figure's is 0.147 m", "d5 = 0.2 m; the figure's is 0.218 m"],
             [(i, "sign") for i in range(1, 6)] + [(1, "d"), (5, "d")])
         self.assert_part(parts, "q5d", "fail")
         table = self.assert_table(parts["q5d"], [
@@ -236,9 +236,9 @@ class CheckSubmissionsTest(unittest.TestCase):
         self.assert_part(parts, "q5b", "fail")
         table = self.assert_table(parts["q5b"], [
             "lengths in millimetres: the frames' origins are 1000 times the arm's (tf lengths are metres)",
-            "frame 1 turns with arm_joint_1 and arm_joint_2 together; frame 2 turns with arm_joint_3; frame 3 turns "
-            "with arm_joint_4; frame 4 turns with arm_joint_5; frame 5 turns with no arm joint: the readings are "
-            "indexed by the table's row (a table with more rows than the arm has joints)"],
+            "frame 1 turns with arm_joint_1 and arm_joint_2 together, frame 2 with arm_joint_3, frame 3 with "
+            "arm_joint_4, frame 4 with arm_joint_5, frame 5 with no arm joint: the readings are indexed by the "
+            "table's row (a table with more rows than the arm has joints)"],
             [(i, "joint") for i in range(1, 6)] + [(i, "form") for i in range(1, 6)])
         self.assertEqual([r["joint"] for r in table["student"]],
                          ["several", "arm_joint_3", "arm_joint_4", "arm_joint_5", None], self.out)

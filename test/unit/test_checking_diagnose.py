@@ -163,8 +163,7 @@ def test_5b_every_joint_backwards_with_d1_and_d5_wrong(readings, arm):
     table = edit(FIG, d={0: 0.075, 4: 0.2})
     failed, notes, js = causes("5b", observe(readings, lambda q: table_frames(table, q, signs=(-1,) * 5)), arm)
     assert failed
-    assert notes == ["every joint turns the other way: θi − qi (polarity: the frames follow arm_joint_1 .. "
-                     "arm_joint_5 turned the other way)",
+    assert notes == ["every joint turns the other way: θi − qi where the table has θi + qi",
                      "d1 = 0.075 m; the figure's is 0.147 m", "d5 = 0.2 m; the figure's is 0.218 m"]
     diffs = {(d["row"], d["param"]): d for d in js["differences"]}
     assert set(diffs) == {(i, "sign") for i in range(1, 6)} | {(1, "d"), (5, "d")}
@@ -185,10 +184,9 @@ def test_5b_a_sixth_row_shifting_the_readings_and_millimetres(readings, arm):
     failed, notes, js = causes("5b", observe(readings, frames), arm)
     assert failed
     assert notes == ["lengths in millimetres: the frames' origins are 1000 times the arm's (tf lengths are metres)",
-                     "frame 1 turns with arm_joint_1 and arm_joint_2 together; frame 2 turns with arm_joint_3; "
-                     "frame 3 turns with arm_joint_4; frame 4 turns with arm_joint_5; frame 5 turns with no arm "
-                     "joint: the readings are indexed by the table's row (a table with more rows than the arm has "
-                     "joints)"]
+                     "frame 1 turns with arm_joint_1 and arm_joint_2 together, frame 2 with arm_joint_3, "
+                     "frame 3 with arm_joint_4, frame 4 with arm_joint_5, frame 5 with no arm joint: the readings "
+                     "are indexed by the table's row (a table with more rows than the arm has joints)"]
     student = js["student"]
     assert [r["joint"] for r in student] == ["several", "arm_joint_3", "arm_joint_4", "arm_joint_5", None]
     assert [r["form"] for r in student] == ["millimetres"] * 4 + ["fixed"]
@@ -272,7 +270,7 @@ def test_5d_every_joint_backwards_and_a_wrong_length(readings, arm):
     signs = tuple(-s for s in URDF_SIGNS)
     failed, notes, _ = causes("5d", observe(readings, lambda q: table_frames(table, q, signs=signs)), arm)
     assert failed
-    assert notes[0].startswith("every joint turns the other way: θi − qi")
+    assert notes[0] == "every joint turns the other way: θi − qi where the table has θi + qi"
     assert notes[1:] == ["a2 = 0.15 m; in the URDF joint 3's axis is 0.155 m off joint 2's line"]
 
 
