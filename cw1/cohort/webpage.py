@@ -13,6 +13,7 @@ feedback zip): their ``report.md``, rendered.
 """
 from __future__ import annotations
 
+import functools
 import html
 import re
 from typing import Optional
@@ -70,6 +71,7 @@ def _safe_target(url: str, image: bool) -> bool:
     return True
 
 
+@functools.lru_cache(maxsize=1)
 def _markdown_class():
     import markdown
     from markdown.extensions import Extension
