@@ -14,11 +14,14 @@ Python + numpy, no ROS).  Metres, radians; rows 1..5.
   leaves free: each frame's x axis reversed (Rz(pi) on frame i: theta_i + pi, a_i and alpha_i
   negated, theta_{i+1} + pi) or its z axis reversed (Rx(pi) on frame i: alpha_i + pi; the next
   row turns the other way: sign, theta and d of row i+1 negated, alpha_{i+1} + pi), frames 2 and
-  3 slid along their z axes (joints 2, 3, 4 are parallel: d_i + delta, d_{i+1} - delta), frame 5
-  anywhere on joint 5's axis with any x axis (d5 and theta5 free).
+  3 slid along their z axes (joints 2, 3, 4 are parallel: d_i + delta, d_{i+1} - delta; a slide
+  only when it leaves fewer differing d's, so a wrong d alone is named as the student wrote it),
+  frame 5 anywhere on joint 5's axis with any x axis (d5 and theta5 free).  The nearest member
+  is found by dynamic programming over the frames' flips (row i depends on frames i-1 and i).
 
 The nearest member is the one with the fewest differing parameters (then the smallest sum of
-differences, then the reference itself); a parameter differs when lengths are more than
+differences, then the reference itself), a joint's sign counted as a parameter; the row's free
+parameters take the student's values.  A parameter differs when lengths are more than
 POS_TOL (5e-4 m) apart, angles more than ANG_TOL (2e-3 rad) after wrapping.  What differs is
 said in the student's terms with both values (:class:`Difference`), and the differences are
 summed up in sentences a marker can paste (:attr:`Diagnosis.causes`): each kind of mistake once,
