@@ -72,14 +72,17 @@ test: setup
 
 # The ROS-free tests (pytest --ros-free, see test/unit/conftest.py) on Ubuntu 20.04's Python
 # modules (requirements-noetic.txt) in a venv of a Python 3.8: PY38=/path/to/python3.8, else
-# pyenv's newest 3.8, else python3.8 on PATH. Without one it says so and exits 0, running nothing.
+# pyenv's newest 3.8 (in PYENV_ROOT, ~/.pyenv or the user's home from passwd, should HOME be
+# unset), else python3.8 on PATH. Without one it says so and exits 0, running nothing.
 NOETIC_VENV := $(ROOT)/build/noetic-venv
 PY38 ?=
 
 test-noetic:
 	@py="$(PY38)"; \
 	if [ -z "$$py" ]; then \
-	  py=$$(ls -d $${PYENV_ROOT:-$$HOME/.pyenv}/versions/3.8.*/bin/python3.8 2>/dev/null | sort -V | tail -n 1); \
+	  home=$$(getent passwd "$$(id -un)" | cut -d: -f6); \
+	  py=$$(ls -d $${PYENV_ROOT:-$$HOME/.pyenv}/versions/3.8.*/bin/python3.8 $$home/.pyenv/versions/3.8.*/bin/python3.8 \
+	    2>/dev/null | sort -uV | tail -n 1); \
 	  [ -n "$$py" ] || py=$$(command -v python3.8 || true); \
 	  if [ -z "$$py" ] || ! "$$py" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 8))' 2>/dev/null; then \
 	    echo "test-noetic: no Python 3.8 here (none in pyenv, none on PATH): the ROS-free tests were NOT run on"; \
