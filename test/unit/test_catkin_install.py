@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
+from scipy_ref import Rotation
 
 from cw1 import urdf_dh
 
