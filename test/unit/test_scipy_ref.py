@@ -5,6 +5,8 @@ that both branches of each helper give the same meaning: R = Rz(theta) for a tur
 quaternion of a given matrix, the angle of a rotation in [0, pi].
 """
 import math
+import os
+import re
 
 import numpy as np
 import pytest
@@ -54,3 +56,21 @@ def test_magnitude_of_a_negative_w_quaternion_is_at_most_pi():
     # q and -q are one rotation: 2 atan2(|v|, |w|), not 2 atan2(|v|, w)
     q = [0.0, 0.0, math.sin(0.2), -math.cos(0.2)]
     assert rotation_magnitude(Rotation.from_quat(q)) == pytest.approx(0.4, abs=1e-15)
+
+
+def test_every_unit_test_takes_scipy_rotation_from_here():
+    """No test in test/unit imports scipy's Rotation itself or calls what scipy 1.3 lacks (or has
+    under another name): a new one would fail only on Noetic's scipy (make test-noetic)."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    own = os.path.basename(__file__)
+    banned = re.compile(r"scipy\.spatial\.transform|Rotation\.from_(?:matrix|dcm)\(|\.as_(?:matrix|dcm)\(\)"
+                        r"|\.magnitude\(\)")
+    found = []
+    for name in sorted(os.listdir(here)):
+        if name.endswith(".py") and name not in ("scipy_ref.py", own):
+            with open(os.path.join(here, name), encoding="utf-8") as fh:
+                for number, line in enumerate(fh, 1):
+                    if banned.search(line):
+                        found.append("%s:%d: %s" % (name, number, line.strip()))
+    assert found == [], "use scipy_ref (Rotation, rotation_as_matrix, rotation_from_matrix, rotation_magnitude):\n" \
+        + "\n".join(found)
