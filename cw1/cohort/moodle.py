@@ -50,7 +50,7 @@ from cw1.checking.results import PART_LABELS
 from .rubric import format_marks
 
 __all__ = ["IDENTIFIER", "FULL_NAME", "GRADE", "MAXIMUM", "MODIFIED_GRADE", "FEEDBACK", "PARTICIPANT",
-           "WORKSHEET_COLUMNS", "FEEDBACK_LIMIT", "FeedbackEntry", "Worksheet", "WorksheetResult",
+           "WORKSHEET_COLUMNS", "NOT_GRADED", "FEEDBACK_LIMIT", "FeedbackEntry", "Worksheet", "WorksheetResult",
            "parse_worksheet", "read_worksheet", "fill_worksheet", "make_worksheet", "format_grade", "scale_grade",
            "feedback_comment", "feedback_folder", "write_feedback_zip", "unmatched_text"]
 
@@ -62,6 +62,9 @@ PARTICIPANT = "Participant "
 WORKSHEET_COLUMNS = (IDENTIFIER, FULL_NAME, "Email address", "Status", GRADE, MAXIMUM, "Grade can be changed",
                      "Last modified (submission)", MODIFIED_GRADE, FEEDBACK)
 _REQUIRED = (IDENTIFIER, GRADE, MODIFIED_GRADE)
+#: The statuses whose marks are not written into Moodle: the grader could not check the submission
+#: (error), or not to the end (timeout: a hanging node, or a machine too loaded); the marker decides.
+NOT_GRADED = ("error", "timeout")
 #: The longest feedback comment written (characters of its HTML).
 FEEDBACK_LIMIT = 1500
 _BOM = "\ufeff"
@@ -226,7 +229,7 @@ class FeedbackEntry:
     student: the key; participant: the Moodle participant id ("" when the submission came
     without one); name: the full name; status: the gradebook status; total: the marks by the
     rubric; parts: [(part, marks, of, main cause)] in rubric order; page: the feedback page
-    (HTML text); graded: the marks may go into Moodle (every status but error).
+    (HTML text); graded: the marks may go into Moodle (every status but those of NOT_GRADED).
     """
 
     student: str
@@ -366,7 +369,8 @@ def feedback_folder(name: str, participant: str) -> str:
 def write_feedback_zip(path: str, entries: Sequence[FeedbackEntry], names: Optional[Dict[str, str]] = None,
                        only: Optional[set] = None, page_name: str = "report.html") -> List[str]:
     """Write the feedback zip: each graded participant's page as ``<folder>/page_name`` (a student the
-    grader could not grade, status error, has none: their grade is the marker's); names:
+    grader could not grade to the end, status error or timeout, has none: their grade is the
+    marker's); names:
     {participant: full name} to prefer (the worksheet's); only: the participant ids to include
     (None: all).  Returns the member names, in order."""
     names = names or {}
@@ -393,7 +397,8 @@ def unmatched_text(result: WorksheetResult, worksheet: str) -> str:
                                                               for i, n in result.rows_without_submission]),
         ("Submissions without a worksheet row (not in grades.csv; their feedback is not in the zip)",
          ["%s (%s)" % (k, n) if n else k for k, n in result.submissions_without_row]),
-        ("In the worksheet but not graded (status error: grade left blank and no feedback file, for the marker)",
+        ("In the worksheet but not graded to the end (status error or timeout: grade left blank and no feedback "
+         "file, for the marker)",
          ["%s (%s): %s" % (k, n, s) if n else "%s: %s" % (k, s) for k, n, s in result.not_graded]),
         ("Submissions without a Moodle participant id (not in grades.csv or the zip)",
          ["%s (%s)" % (k, n) if n else k for k, n in result.no_participant]),

@@ -135,7 +135,7 @@ def write_outputs(out: str, keys: List[str], rubric: Rubric, run: dict,
         entries.append(moodle.FeedbackEntry(
             record.student, pid if pid == record.student else "", record.name, record.status, row["total"],
             [(p, m[p], rubric.part_total(p), causes[p]) for p in rubric.part_keys], page,
-            graded=record.status != "error"))
+            graded=record.status not in moodle.NOT_GRADED))
     with_rotmat = any(r is not None and "q4_rotmat" in r.parts for r in results.values())
     gradebook.write_gradebook(os.path.join(out, "gradebook.csv"), rows, with_rotmat)
     now = _utc_now()

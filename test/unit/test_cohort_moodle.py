@@ -12,6 +12,7 @@ and fourth).
 import csv
 import datetime
 import io
+import json
 import os
 import sys
 import zipfile
@@ -293,3 +294,24 @@ def test_merged_shards_fill_the_worksheet_as_one_run(tmp_path):
         assert a.namelist() == b.namelist()
         assert all(a.read(n) == b.read(n) for n in a.namelist())
     assert os.path.isfile(os.path.join(merged, "index.html"))
+
+
+def test_a_timeout_is_left_to_the_marker(tmp_path):
+    out = str(tmp_path / "out")
+    keys = fx.write_cohort(out)
+    path = os.path.join(out, "1004", "student.json")
+    with open(path) as fh:
+        record = json.load(fh)
+    record["status"] = "timeout"          # the wall-time limit ended the check: not graded to the end
+    with open(path, "w") as fh:
+        json.dump(record, fh)
+    sheet = tmp_path / "w.csv"
+    sheet.write_bytes(fx.worksheet_bytes())
+    outputs.write_outputs(out, keys, RUBRIC, dict(fx.RUN), str(sheet))
+    with open(os.path.join(out, "moodle", "grades.csv"), "rb") as fh:
+        rows = {r[0]: r for r in importer_rows(fh.read())[1]}
+    assert rows["Participant 1004"][fx.GRADE] == "" and rows["Participant 1004"][fx.FEEDBACK] == ""
+    assert rows["Participant 1002"][fx.GRADE] == "27.00"
+    assert outputs.read_run(out)["moodle"]["not_graded"] == ["1004", "1007"]
+    with zipfile.ZipFile(os.path.join(out, "moodle", "feedback.zip")) as zf:
+        assert not any("_1004_" in n for n in zf.namelist())

@@ -184,7 +184,7 @@ def _moodle_lines(out: str) -> List[str]:
         os.path.join(folder, "feedback.zip"), facts.get("feedback_files", 0))]
     for key, what in (("rows_without_submission", "worksheet rows without a submission (left blank)"),
                       ("submissions_without_row", "submissions without a worksheet row"),
-                      ("not_graded", "not graded (status error: left blank for you)"),
+                      ("not_graded", "not graded to the end (status error or timeout: left blank for you)"),
                       ("no_participant", "submissions without a Moodle participant id")):
         if facts.get(key):
             lines.append("grade_cohort: %d %s: %s" % (len(facts[key]), what, ", ".join(facts[key])))
