@@ -336,6 +336,10 @@ def _joint_phrase(row: Row, short: bool = False) -> str:
     head = "frame %d %s" % (row.row, "with" if short else "turns with")
     if not row.joints:
         return head + " no arm joint"
+    if len(row.joints) > 1 and len(set(row.joints)) == 1:
+        k = row.joints[0]
+        return "%s %s twice (the reading fed twice: θ%d = offset %s 2·q%d)" % (
+            head, JOINT_NAMES[k], row.row, "-" if row.sign < 0 else "+", k + 1)
     if len(row.joints) > 1:
         return "%s %s together" % (head, " and ".join(JOINT_NAMES[k] for k in row.joints))
     return "%s %s" % (head, JOINT_NAMES[row.joints[0]])

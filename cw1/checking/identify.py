@@ -7,8 +7,8 @@ Observations are (label, q (5,), F (5, 4, 4)[, ...]) tuples: q the arm_joint_1..
 
 * **the driver** -- which reading turns it: theta = s * c * q_k for one joint k (sign s = +-1,
   scale c = 1, or pi/180 for readings treated as degrees), none (a fixed row), or several
-  (theta = s1 q_k1 + s2 q_k2; or, when no single rotation fits, a transform that depends on two
-  readings);
+  (theta = s1 q_k1 + s2 q_k2, k1 = k2 for a reading fed twice; or, when no single rotation fits,
+  a transform that depends on two readings);
 * **the form** -- standard DH when ``Rz(-theta) T_j`` is the same at every reading and of the form
   ``Rz(theta0) Tz(d) Tx(a) Rx(alpha)`` (the joint rotation on the left, about frame j-1's z);
   else modified (Craig) DH when ``T_j Rz(-theta)`` is the same at every reading and of the form
@@ -45,7 +45,7 @@ Near-degenerate cases, the canonical choices:
   axis) it is the student's own x direction, which the next row's theta absorbs; a is signed
   (a < 0 is an x axis pointing away from the next axis);
 * candidates are tried in a fixed order (the row's own joint with +1, with -1, the same as
-  degrees, no joint, the other joints, the other joints as degrees, then -- when T_j depends on
+  degrees, the same reading fed twice (theta = 2 q), no joint, the other joints, the other joints as degrees, then -- when T_j depends on
   two readings through first harmonics (a least-squares test) -- that pair) and the first
   whose DH residual is within POS_TOL (5e-4 m) and ANG_TOL (2e-3 rad) wins, standard before
   modified; when none does, the row is "not DH".
@@ -295,7 +295,8 @@ def _fit(T, theta, side) -> Tuple[Tuple[float, float, float, float], Tuple[float
 
 def _drivers(j, n_joints=5):
     """(joints, signs, scale) candidates in the order they are tried (see the module doc)."""
-    out = [((j,), (1,), 1.0), ((j,), (-1,), 1.0), ((j,), (1,), DEGREES), ((j,), (-1,), DEGREES), ((), (), 1.0)]
+    out = [((j,), (1,), 1.0), ((j,), (-1,), 1.0), ((j,), (1,), DEGREES), ((j,), (-1,), DEGREES),
+           ((j, j), (1, 1), 1.0), ((j, j), (-1, -1), 1.0), ((), (), 1.0)]
     for k in range(n_joints):
         if k != j:
             out += [((k,), (1,), 1.0), ((k,), (-1,), 1.0)]

@@ -202,6 +202,15 @@ def test_5b_modified_dh_frames(readings, arm):
     assert {d["row"] for d in js["differences"]} == {1, 2, 3, 4}
 
 
+def test_5b_a_reading_fed_twice_and_a_wrong_twist(readings, arm):
+    table = edit(FIG, alpha={3: -1.5})
+    failed, notes, js = causes("5b", observe(readings, lambda q: table_frames(table, q, signs=(1, 1, 2, 1, 1))), arm)
+    assert failed
+    assert notes == ["frame 3 turns with arm_joint_3 twice (the reading fed twice: θ3 = offset + 2·q3)",
+                     "α4 = -1.5 rad (-85.94 deg); the figure's is -1.571 rad (-90 deg)"]
+    assert js["student"][2]["joint"] == "several"
+
+
 def test_5b_degrees_and_a_wrong_length(readings, arm):
     table = edit(FIG, a={2: 0.153})
     failed, notes, _ = causes("5b", observe(readings, lambda q: table_frames(table, q, scale=PI / 180)), arm)

@@ -267,3 +267,10 @@ def test_a_frame_turning_about_another_axis_than_z():
     rows = identify_table(observe(readings(), frames)).rows
     assert (rows[1].form, rows[1].joint, rows[1].a) == ("not DH", "arm_joint_2", None)
     assert rows[0].form == "standard"
+
+
+def test_a_reading_fed_twice():
+    # theta3 = theta + q3 + q3 (the reading added in the table and again in the loop)
+    rows = identify_table(observe(readings(), lambda q: table_frames(FIG, q, signs=(1, 1, 2, 1, 1)))).rows
+    assert (rows[2].joint, rows[2].joints, rows[2].signs, rows[2].form) == ("several", (2, 2), (1, 1), "standard")
+    assert abs(rows[2].a - 0.135) <= 1e-9 and rows[1].joint == "arm_joint_2"
