@@ -120,7 +120,8 @@ def identification_part(quick):
     figures = {}
     for label, kind, obs in cases[:2] + cases[3:4] if quick else cases:
         failed = ck.level_a_failed(kind, obs, arm)      # graded by the checker before, not timed here
-        t = bl.time_call(ck.frames_diagnosis, kind, obs, arm, None, failed, min_time=0.5 if quick else 2.0)
+        t = bl.time_call(ck.frames_diagnosis, kind, obs, arm, None, failed, min_time=0.1 if quick else 2.0,
+                         repeat=3 if quick else 5)
         table.add(label, len(obs), "%.1f" % (t["median"] * 1e3), "%.1f" % (t["min"] * 1e3))
         figures[label] = {"median_s": t["median"], "min_s": t["min"], "readings": len(obs)}
     return table, figures
