@@ -324,10 +324,13 @@ def _length_words(kind, param, i, s, r) -> str:
     return "%s = %s; the URDF's is %s" % (name, _m(s), _m(r))
 
 
-def _angle_words(kind, param, i, s, r) -> str:
+def _angle_words(kind, param, i, s, r, sign=1) -> str:
+    """'θ3 offset = 0.3 rad (17.19 deg); the figure's is 0 rad (0 deg) (θ3 = offset + q3)', the
+    reference's sign in the parenthesis; 'α1 = …; the figure's is …'."""
     whose = "the figure's" if kind == "5b" else "the URDF's"
     if param == "theta":
-        return "θ%d offset = %s; %s is %s (θ%d = offset + q%d)" % (i, _rad(s), whose, _rad(r), i, i)
+        return "θ%d offset = %s; %s is %s (θ%d = offset %s q%d)" % (
+            i, _rad(s), whose, _rad(r), i, "-" if sign < 0 else "+", i)
     return "α%d = %s; %s is %s" % (i, _rad(s), whose, _rad(r))
 
 
@@ -399,7 +402,7 @@ def _compare(kind, table: Table, member: Sequence[RefRow]) -> List[Difference]:
             if p in ("a", "d"):
                 words = _length_words(kind, p, i, sv, rv)
             else:
-                words = _angle_words(kind, p, i, sv, rv)
+                words = _angle_words(kind, p, i, sv, rv, r.sign)
             out.append(Difference(i, p, sv, rv, words))
     return out
 

@@ -258,6 +258,13 @@ def test_5d_one_wrong_d_on_the_parallel_axes_is_the_one_named(readings, arm):
         assert failed and notes == ["d%d = 0.01 m; the URDF's is 0 m" % (i + 1)]
 
 
+def test_5d_a_wrong_offset_of_a_joint_that_turns_about_minus_z(readings, arm):
+    table = edit(URDF, theta={0: URDF["theta"][0] + 0.1})
+    failed, notes, _ = causes("5d", observe(readings, lambda q: table_frames(table, q, signs=URDF_SIGNS)), arm)
+    assert failed
+    assert notes == ["θ1 offset = 3.067 rad (175.7 deg); the URDF's is 2.967 rad (170 deg) (θ1 = offset - q1)"]
+
+
 def test_5d_a4_zero_alone(readings, arm):
     table = edit(URDF, a={3: 0.0})
     failed, notes, _ = causes("5d", observe(readings, lambda q: table_frames(table, q, signs=URDF_SIGNS)), arm)
