@@ -42,11 +42,14 @@ import numpy as np
 from cw1.models import JOINT_NAMES, YOUBOT_5B
 from .identify import ANG_TOL, POS_TOL, Row, Table, _wrap
 
-__all__ = ["MODIFIED_WORDS", "RefRow", "Difference", "Diagnosis", "family_5b", "family_5d", "diagnose_table",
+__all__ = ["MODIFIED_WORDS", "NO_FUNCTION_WORDS", "RefRow", "Difference", "Diagnosis", "family_5b", "family_5d", "diagnose_table",
            "table_json"]
 
 _PI = math.pi
 _PARAMS = ("a", "alpha", "d", "theta")
+#: The cause of frames none of which follows the readings.
+NO_FUNCTION_WORDS = ("no frame follows the readings sent: F(i-1)^-1·Fi is no function of any joint reading "
+                     "(frames of other readings, frames that move on their own, or readings not used)")
 #: The cause of a table of modified (Craig) DH frames.
 MODIFIED_WORDS = ("modified (Craig) DH frames; the question asks for standard DH "
                   "(A_i = Rz(θi)·Tz(di)·Tx(ai)·Rx(αi))")
@@ -449,8 +452,13 @@ def _causes(kind, table: Table, diffs: List[Difference], member) -> List[str]:
             if kind == "5d" and set(signs) <= {1, 5}:
                 note = " (in the URDF joints 1 and 5 turn about -z)"
             out.append("polarity: the frames follow %s turned the other way%s" % (words, note))
-    for d in by.get(("form", "not DH"), []):
-        out.append(d.words)
+    not_dh = by.get(("form", "not DH"), [])
+    framed = [r for r in table.rows if r.form != "no frames"]
+    driven = {r.row for r in table.rows if r.joints}
+    if len(not_dh) >= 2 and len(not_dh) == len(framed) and not driven & {d.row for d in not_dh}:
+        out.append(NO_FUNCTION_WORDS)
+    else:
+        out.extend(d.words for d in not_dh)
     for d in diffs:
         if d.param in _PARAMS:
             out.append(d.words)

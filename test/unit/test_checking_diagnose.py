@@ -299,6 +299,15 @@ def test_5d_modified_dh_and_millimetres(readings, arm):
                          "(A_i = Rz(θi)·Tz(di)·Tx(ai)·Rx(αi))"]
 
 
+def test_frames_that_follow_no_reading(readings, arm):
+    # each reading answered with the frames of another (a node that publishes stale frames)
+    shuffled = np.random.default_rng(8).permutation(len(readings))
+    obs = [(lb, q, table_frames(FIG, readings[k][1])) for (lb, q), k in zip(readings, shuffled)]
+    failed, notes, js = causes("5b", obs, arm)
+    assert failed and notes == [ck.NO_FUNCTION_WORDS]
+    assert [r["form"] for r in js["student"]] == ["not DH"] * 5
+
+
 def test_diagnose_table_errors(arm):
     found = ck.identify_table([("r", np.zeros(5), np.array([np.eye(4)] * 5))])
     with pytest.raises(ValueError, match="needs the reference model"):
