@@ -19,6 +19,18 @@ Python + numpy, no ROS).  Metres, radians; rows 1..5.
   frame 5 anywhere on joint 5's axis with any x axis (d5 and theta5 free).  The nearest member
   is found by dynamic programming over the frames' flips (row i depends on frames i-1 and i).
 
+A table read as **modified** (Craig) DH (:attr:`cw1.checking.identify.Table.convention`) is also
+compared with the modified tables of the same arm (:func:`modified_of`: row i holds a(i-1),
+alpha(i-1) of the standard row i-1 -- a0 = alpha0 = 0 in row 1 -- and d_i, theta_i, the joint's
+sign of the standard row i; the link Rx(alpha(i-1)) Tx(a(i-1)) Rz(theta_i) Tz(d_i)), with the same
+freedoms carried over (each standard frame's flips and slides are the modified frames', and
+frame 1's z may point down joint 1's axis: alpha0 = pi, row 1 turning the other way, theta1 and
+d1 negated, alpha1 + pi), and the nearer of the two is the reference: a correct modified table
+gets the convention as its only cause and its own rows as the reference's, the figure's
+standard numbers put in the modified link get the convention alone too (compared with the
+standard table), and a wrong parameter is named in the row the student wrote it in ("a2" for
+row 3's a(i-1) of a modified table).
+
 The nearest member is the one with the fewest differing parameters (then the smallest sum of
 differences, then the reference itself), a joint's sign counted as a parameter; the row's free
 parameters take the student's values.  A parameter differs when lengths are more than
@@ -42,8 +54,8 @@ import numpy as np
 from cw1.models import JOINT_NAMES, YOUBOT_5B
 from .identify import ANG_TOL, POS_TOL, Row, Table, _wrap
 
-__all__ = ["MODIFIED_WORDS", "NO_FUNCTION_WORDS", "RefRow", "Difference", "Diagnosis", "family_5b", "family_5d", "diagnose_table",
-           "table_json"]
+__all__ = ["MODIFIED_WORDS", "NO_FUNCTION_WORDS", "RefRow", "Difference", "Diagnosis", "family_5b", "family_5d",
+           "modified_of", "diagnose_table", "table_json"]
 
 _PI = math.pi
 _PARAMS = ("a", "alpha", "d", "theta")
@@ -57,8 +69,10 @@ MODIFIED_WORDS = ("modified (Craig) DH frames; the question asks for standard DH
 
 @dataclass(frozen=True)
 class RefRow:
-    """One row of a reference table: standard DH, driven by arm_joint_``row`` with ``sign``;
-    theta the constant offset; free: the parameters any value of which is right ("theta", "d")."""
+    """One row of a reference table, driven by arm_joint_``row`` with ``sign``; theta the
+    constant offset; free: the parameters any value of which is right ("theta", "d"); form:
+    "standard" (the link Rz(theta) Tz(d) Tx(a) Rx(alpha)) or "modified" (Rx(alpha) Tx(a) Rz(theta)
+    Tz(d), a and alpha those of the standard row before)."""
 
     row: int
     sign: int
@@ -67,17 +81,18 @@ class RefRow:
     d: float
     theta: float
     free: Tuple[str, ...] = ()
+    form: str = "standard"
 
     def with_(self, **kw) -> "RefRow":
         values = dict(row=self.row, sign=self.sign, a=self.a, alpha=self.alpha, d=self.d, theta=self.theta,
-                      free=self.free)
+                      free=self.free, form=self.form)
         values.update(kw)
         values["alpha"] = _wrap(values["alpha"])
         values["theta"] = _wrap(values["theta"])
         return RefRow(**values)
 
     def to_json(self) -> Dict:
-        return {"row": int(self.row), "joint": JOINT_NAMES[self.row - 1], "sign": int(self.sign), "form": "standard",
+        return {"row": int(self.row), "joint": JOINT_NAMES[self.row - 1], "sign": int(self.sign), "form": self.form,
                 "a": float(self.a), "alpha": float(self.alpha), "d": float(self.d), "theta": float(self.theta),
                 "residual": {"position": 0.0, "angle": 0.0}, "scale": 1.0}
 
@@ -198,6 +213,37 @@ def family_5d(model) -> List[List[RefRow]]:
     return out
 
 
+#: Frame 0 (base_link) as a row: the a0, alpha0 of a modified table's row 1.
+_ROW0 = RefRow(0, 1, 0.0, 0.0, 0.0, 0.0)
+#: The flips of frames 0..5 in a modified table of the 5d arm: frame 0's z (frame 1's z down
+#: joint 1's axis), then as :data:`_FLIPS_5D`.
+_FLIPS_5D_MODIFIED = ((0, 2),) + _FLIPS_5D
+
+
+def _modified_row(before: RefRow, own: RefRow) -> RefRow:
+    """Modified row ``own.row``: a, alpha of the standard row before it (``_ROW0`` for row 1),
+    d, theta, sign and free parameters of its own standard row."""
+    return own.with_(a=before.a, alpha=before.alpha, form="modified")
+
+
+def modified_of(member: Sequence[RefRow], frame0: int = 0) -> List[RefRow]:
+    """The modified (Craig) DH table of the arm a standard table ``member`` describes: row i
+    holds a(i-1), alpha(i-1) (row 1: a0 = alpha0 = 0) and d_i, theta_i, sign_i (the same frames
+    but frame i on joint i's axis, frame 5 on joint 5's: the standard row 5's a5, alpha5 are
+    left out).  frame0: 2 for frame 1's z pointing down joint 1's axis (alpha0 = pi; row 1 turns
+    the other way, theta1 and d1 negated, alpha1 + pi), 0 otherwise."""
+    rows = list(member)
+    rows[0] = _flipped(rows[0], frame0, 0)
+    before = [_flipped(_ROW0, 0, frame0)] + rows[:-1]
+    return [_modified_row(b, r) for b, r in zip(before, rows)]
+
+
+@lru_cache(maxsize=1)
+def _family_5b_modified() -> Tuple[Tuple[RefRow, ...], ...]:
+    """The modified tables of the 5b family (:func:`modified_of` of each, frame 1's z either way)."""
+    return tuple(tuple(modified_of(m, f0)) for m in _family_5b() for f0 in (0, 2))
+
+
 # --------------------------------------------------------------------------------------------
 # matching
 # --------------------------------------------------------------------------------------------
@@ -242,13 +288,15 @@ def _settle_free(student, member) -> List[RefRow]:
 
 def _slides(student, member) -> List[RefRow]:
     """Frames 2 and 3 of a 5d member slid along their z axes (parallel joint axes) so that the
-    fewest d's differ (no slide when that is as good)."""
+    fewest d's differ (no slide when that is as good).  Sliding frame i by delta: d_i +
+    delta * cos(alpha_i), d_(i+1) - delta; alpha_i is row i+1's in a modified member."""
     rows = list(member)
     for i in (1, 2):                                   # frames 2 and 3 (0-based rows 1, 2)
         r, nxt = rows[i], rows[i + 1]
-        if abs(math.sin(r.alpha)) > 1e-9:
+        alpha = nxt.alpha if r.form == "modified" else r.alpha
+        if abs(math.sin(alpha)) > 1e-9:
             continue
-        c = math.cos(r.alpha)
+        c = math.cos(alpha)
         deltas = [0.0]
         s, sn = student[i], student[i + 1]
         if _dh_row(s):
@@ -301,6 +349,36 @@ def _nearest_5d(student: Sequence[Row], model) -> List[RefRow]:
     return _slides(student, _settle_free(student, rows))
 
 
+def _nearest_5d_modified(student: Sequence[Row], model) -> List[RefRow]:
+    """The nearest modified table of the 5d arm (:func:`modified_of` of a :func:`family_5d`
+    member, frame 1's z either way) by dynamic programming over the frames' flips: modified row
+    i depends on the flips of frames i-2, i-1 (its a, alpha) and i (its d, theta, sign), so the
+    state is the flips of the last two frames; d2, d3, d4 matched afterwards by the slides."""
+    base = _base_5d(model)
+    flips = _FLIPS_5D_MODIFIED
+    # state (flip of frame i-1, flip of frame i) -> (cost, modified rows, standard row i)
+    prev = {}
+    for f0 in flips[0]:
+        row0 = _flipped(_ROW0, 0, f0)
+        for f1 in flips[1]:
+            std = _flipped(base[0], f0, f1)
+            r = _modified_row(row0, std)
+            prev[(f0, f1)] = (_cost(student[:1], [r]), [r], std)
+    for i in range(1, 5):                               # 0-based rows 1..4
+        layer = {}
+        for (before, mid), (cost, rows, std_before) in prev.items():
+            for own in flips[i + 1]:
+                std = _flipped(base[i], mid, own)
+                r = _modified_row(std_before, std)
+                c = _cost(student[i:i + 1], [r.with_(free=r.free + ("d",))] if i in (1, 2, 3) else [r])
+                total = (cost[0] + c[0], cost[1] + c[1])
+                if (mid, own) not in layer or total < layer[(mid, own)][0]:
+                    layer[(mid, own)] = (total, rows + [r], std)
+        prev = layer
+    rows = min(prev.values(), key=lambda v: v[0])[1]
+    return _slides(student, _settle_free(student, rows))
+
+
 # --------------------------------------------------------------------------------------------
 # words
 # --------------------------------------------------------------------------------------------
@@ -318,6 +396,9 @@ _GREEK = {"a": "a", "alpha": "α", "d": "d", "theta": "θ"}
 
 def _length_words(kind, param, i, s, r) -> str:
     name = "%s%d" % (param, i)
+    if i == 0:                                          # a0 of a modified table
+        return "%s = %s; the %s arm has %s (joint 1 turns about base_link's z axis)" % (
+            name, _m(s), "figure's" if kind == "5b" else "URDF", _m(r))
     if kind == "5b":
         return "%s = %s; the figure's is %s" % (name, _m(s), _m(r))
     if param == "a" and i < 5:
@@ -331,6 +412,9 @@ def _angle_words(kind, param, i, s, r, sign=1) -> str:
     """'θ3 offset = 0.3 rad (17.19 deg); the figure's is 0 rad (0 deg) (θ3 = offset + q3)', the
     reference's sign in the parenthesis; 'α1 = …; the figure's is …'."""
     whose = "the figure's" if kind == "5b" else "the URDF's"
+    if param == "alpha" and i == 0:                     # alpha0 of a modified table
+        return "α0 = %s; the %s arm has %s (joint 1 turns about base_link's z axis)" % (
+            _rad(s), "figure's" if kind == "5b" else "URDF", _rad(r))
     if param == "theta":
         return "θ%d offset = %s; %s is %s (θ%d = offset %s q%d)" % (
             i, _rad(s), whose, _rad(r), i, "-" if sign < 0 else "+", i)
@@ -402,10 +486,11 @@ def _compare(kind, table: Table, member: Sequence[RefRow]) -> List[Difference]:
             sv, rv = getattr(s, p), getattr(r, p)
             if not _differs(p, sv, rv):
                 continue
+            k = i - 1 if r.form == "modified" and p in ("a", "alpha") else i     # a(i-1), alpha(i-1)
             if p in ("a", "d"):
-                words = _length_words(kind, p, i, sv, rv)
+                words = _length_words(kind, p, k, sv, rv)
             else:
-                words = _angle_words(kind, p, i, sv, rv, r.sign)
+                words = _angle_words(kind, p, k, sv, rv, r.sign)
             out.append(Difference(i, p, sv, rv, words))
     return out
 
@@ -477,6 +562,13 @@ def diagnose_table(kind: str, table: Table, model=None, failed: bool = True) -> 
     if kind == "5d" and model is None:
         raise ValueError("diagnose_table: kind '5d' needs the reference model")
     member = _nearest(table.rows, _family_5b()) if kind == "5b" else _nearest_5d(table.rows, model)
+    if table.convention == "modified":
+        # a modified table: the arm's modified table when it is as near (a correct modified
+        # table is read as itself, not cell by cell against the standard rows)
+        mod = (_nearest(table.rows, _family_5b_modified()) if kind == "5b"
+               else _nearest_5d_modified(table.rows, model))
+        if _cost(table.rows, mod) <= _cost(table.rows, member):
+            member = mod
     if not failed:
         return Diagnosis(kind, member)
     diffs = _compare(kind, table, member)

@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from cw1 import checking as ck
-from cw1.checking.diagnose import _cost, _nearest, _settle_free, _slides, family_5b, family_5d
+from cw1.checking.diagnose import (_cost, _nearest, _nearest_5d_modified, _settle_free, _slides, family_5b,
+                                    family_5d, modified_of)
 from kdl_ref import PyKDL, kdl_frames, table_frames
 
 PI = math.pi
@@ -24,6 +25,14 @@ FIG = dict(a=[0, 0.155, 0.135, 0, 0], alpha=[-PI / 2, 0, 0, -PI / 2, 0], d=[0.14
 URDF = dict(a=[0.033, 0.155, 0.135, 0.002, 0], alpha=[-PI / 2, 0, 0, -PI / 2, 0], d=[0.145, 0, 0, 0, 0.185],
             theta=np.radians([170, -155, 146, 167.5, -12.5]).tolist())
 URDF_SIGNS = (-1, 1, 1, 1, -1)
+# the same arms as modified (Craig) DH tables, typed in: row i holds a(i-1), alpha(i-1) (row 1:
+# a0 = alpha0 = 0) and d_i, theta_i; the link Rx(alpha(i-1)) Tx(a(i-1)) Rz(theta_i) Tz(d_i)
+CRAIG_FIG = dict(a=[0, 0, 0.155, 0.135, 0], alpha=[0, -PI / 2, 0, 0, -PI / 2], d=[0.147, 0, 0, 0, 0.218],
+                 theta=[0, -PI / 2, 0, -PI / 2, 0])
+CRAIG_URDF = dict(a=[0, 0.033, 0.155, 0.135, 0.002], alpha=[0, -PI / 2, 0, 0, -PI / 2], d=[0.145, 0, 0, 0, 0.185],
+                  theta=np.radians([170, -155, 146, 167.5, -12.5]).tolist())
+MODIFIED = ("modified (Craig) DH frames; the question asks for standard DH "
+            "(A_i = Rz(θi)·Tz(di)·Tx(ai)·Rx(αi))")
 
 
 def edit(table, **changes):
@@ -194,12 +203,116 @@ def test_5b_a_sixth_row_shifting_the_readings_and_millimetres(readings, arm):
 
 
 def test_5b_modified_dh_frames(readings, arm):
+    # the figure's standard numbers (row i holding a_i, alpha_i) put in the modified link: its
+    # parameters are the figure's, compared with the standard table, so the convention alone
     failed, notes, js = causes("5b", observe(readings, lambda q: table_frames(FIG, q, craig=True)), arm)
     assert failed
-    assert notes == ["modified (Craig) DH frames; the question asks for standard DH "
-                     "(A_i = Rz(θi)·Tz(di)·Tx(ai)·Rx(αi))"]
+    assert notes == [MODIFIED]
     assert [r["form"] for r in js["student"]] == ["modified"] * 4 + ["standard"]
-    assert {d["row"] for d in js["differences"]} == {1, 2, 3, 4}
+    assert {(d["row"], d["param"]) for d in js["differences"]} == {(i, "form") for i in (1, 2, 3, 4)}
+    assert [r["form"] for r in js["reference"]] == ["standard"] * 5
+
+
+def assert_reference(js, table, signs, free=()):
+    """The --json reference is ``table`` (a dict of five values each) with ``signs``, each row
+    modified; the (row, param) in ``free`` are the student's own values."""
+    ref = js["reference"]
+    assert [r["form"] for r in ref] == ["modified"] * 5 and [r["sign"] for r in ref] == list(signs)
+    for i, (r, s) in enumerate(zip(ref, js["student"])):
+        for p in ("a", "alpha", "d", "theta"):
+            want = s[p] if (i + 1, p) in free else table[p][i]
+            gap = math.remainder(r[p] - want, 2 * PI) if p in ("alpha", "theta") else r[p] - want
+            assert gap == pytest.approx(0, abs=1e-9), (i + 1, p, r[p], want)
+
+
+@pytest.mark.parametrize("name, table", [
+    ("the figure's arm", CRAIG_FIG),
+    ("the other twist sign at joint 1", edit(CRAIG_FIG, alpha={1: PI / 2}, theta={1: PI / 2})),
+    ("a theta1 offset and x5 turned", edit(CRAIG_FIG, theta={0: 0.4, 4: 1.0})),
+])
+def test_5b_a_correct_modified_table_gets_the_convention_alone(readings, arm, name, table):
+    failed, notes, js = causes("5b", observe(readings, lambda q: table_frames(table, q, craig=True)), arm)
+    assert failed
+    assert notes == [MODIFIED]
+    # row 1 (a0 = alpha0 = 0) reads as both conventions; rows 2-5 are modified links, no parameter differs
+    assert [r["form"] for r in js["student"]] == ["standard"] + ["modified"] * 4
+    assert [(d["row"], d["param"], d["student"], d["reference"]) for d in js["differences"]] == [
+        (i, "form", "modified", "standard") for i in (2, 3, 4, 5)]
+    assert_reference(js, table, (1,) * 5, free={(1, "theta"), (5, "theta")})
+
+
+def test_5b_a_modified_table_with_one_wrong_length(readings, arm):
+    table = edit(CRAIG_FIG, a={2: 0.15})                 # a2 (row 3's a(i-1)) = 0.15, the figure's 0.155
+    failed, notes, js = causes("5b", observe(readings, lambda q: table_frames(table, q, craig=True)), arm)
+    assert failed
+    assert notes == [MODIFIED, "a2 = 0.15 m; the figure's is 0.155 m"]
+    diffs = {(d["row"], d["param"]): d for d in js["differences"]}
+    assert set(diffs) == {(i, "form") for i in (2, 3, 4, 5)} | {(3, "a")}
+    assert diffs[(3, "a")]["student"] == pytest.approx(0.15, abs=1e-9)
+    assert diffs[(3, "a")]["reference"] == pytest.approx(0.155, abs=1e-12)
+    assert_reference(js, CRAIG_FIG, (1,) * 5, free={(1, "theta"), (5, "theta")})
+    # and the standard table of the same arm still gets no cause
+    failed, notes, js = causes("5b", observe(readings, lambda q: table_frames(FIG, q)), arm)
+    assert not failed and notes == [] and js["differences"] == []
+
+
+def test_5b_a_modified_table_whose_frame_1_is_off_joint_1s_axis(readings, arm):
+    # a0, alpha0 of row 1 (the modified link from base_link) not 0: named a0, alpha0
+    table = edit(CRAIG_FIG, a={0: 0.01}, alpha={0: 0.2})
+    failed, notes, js = causes("5b", observe(readings, lambda q: table_frames(table, q, craig=True)), arm)
+    assert failed
+    assert notes == [MODIFIED, "a0 = 0.01 m; the figure's arm has 0 m (joint 1 turns about base_link's z axis)",
+                     "α0 = 0.2 rad (11.46 deg); the figure's arm has 0 rad (0 deg) (joint 1 turns about "
+                     "base_link's z axis)"]
+    assert {(d["row"], d["param"]) for d in js["differences"]} == {(i, "form") for i in range(1, 6)} | {
+        (1, "a"), (1, "alpha")}
+
+
+@pytest.mark.parametrize("name, table, signs", [
+    ("the URDF arm", CRAIG_URDF, URDF_SIGNS),
+    # frame 1's z down joint 1's axis: alpha0 = pi, joint 1 turning +q about it, theta1 and d1 negated, alpha1 + pi
+    ("frame 1's z reversed", edit(CRAIG_URDF, alpha={0: PI, 1: PI / 2}, d={0: -0.145},
+                                  theta={0: -CRAIG_URDF["theta"][0]}), (1, 1, 1, 1, -1)),
+    # joints 2, 3, 4 parallel: frame 2 slid along joint 2's axis (d2 + 0.03, d3 - 0.03)
+    ("frame 2 slid", edit(CRAIG_URDF, d={1: 0.03, 2: -0.03}), URDF_SIGNS),
+    ("frame 5 at arm_link_5, x5 turned", edit(CRAIG_URDF, d={4: 0.130}, theta={4: 0.3}), URDF_SIGNS),
+])
+def test_5d_a_correct_modified_table_gets_the_convention_alone(readings, arm, name, table, signs):
+    failed, notes, js = causes("5d", observe(readings, lambda q: table_frames(table, q, craig=True, signs=signs)), arm)
+    assert failed
+    assert notes == [MODIFIED]
+    assert {d["param"] for d in js["differences"]} == {"form"}
+    if name == "the URDF arm":
+        assert [d["row"] for d in js["differences"]] == [2, 3, 4, 5]
+        assert_reference(js, CRAIG_URDF, URDF_SIGNS, free={(5, "d"), (5, "theta")})
+
+
+def test_5d_a_modified_table_with_a4_zero(readings, arm):
+    table = edit(CRAIG_URDF, a={4: 0.0})                 # a4 (row 5's a(i-1)) = 0, the URDF's 0.002
+    failed, notes, js = causes("5d", observe(readings, lambda q: table_frames(table, q, craig=True,
+                                                                              signs=URDF_SIGNS)), arm)
+    assert failed
+    assert notes == [MODIFIED, "a4 = 0 m; in the URDF joint 5's axis is 0.002 m off joint 4's line"]
+    diffs = {(d["row"], d["param"]): d for d in js["differences"]}
+    assert set(diffs) == {(i, "form") for i in (2, 3, 4, 5)} | {(5, "a")}
+    assert diffs[(5, "a")]["student"] == pytest.approx(0, abs=1e-9)
+    assert diffs[(5, "a")]["reference"] == pytest.approx(0.002, abs=1e-9)
+    # and the standard table still gets no cause
+    failed, notes, js = causes("5d", observe(readings, lambda q: table_frames(URDF, q, signs=URDF_SIGNS)), arm)
+    assert not failed and notes == [] and js["differences"] == []
+
+
+def test_5d_nearest_modified_table_equals_the_search_over_the_whole_family(readings, arm):
+    rng = np.random.default_rng(9)
+    family = [modified_of(m, f0) for m in family_5d(arm.model) for f0 in (0, 2)]
+    for _ in range(3):
+        table = edit(CRAIG_URDF, d={0: rng.choice([0.145, 0.147])}, a={4: rng.choice([0.002, 0.0])},
+                     alpha={2: rng.choice([0.0, 0.1])})
+        signs = tuple(int(s) for s in np.array(URDF_SIGNS) * rng.choice([-1, 1], 5))
+        found = ck.identify_table(observe(readings[::2], lambda q: table_frames(table, q, craig=True, signs=signs)))
+        fast = _nearest_5d_modified(found.rows, arm.model)
+        best = min(_cost(found.rows, _slides(found.rows, _settle_free(found.rows, m))) for m in family)
+        assert _cost(found.rows, fast) == best
 
 
 def test_5b_a_reading_fed_twice_and_a_wrong_twist(readings, arm):

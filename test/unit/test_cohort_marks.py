@@ -347,9 +347,12 @@ def changed(**values):
      lambda found, t, ln: found + t.frames + t.joints + sum(ln.values()) - ln["d"] / 5),
     ("backwards, two lengths", changed(d=[0.075, 0, 0, 0, 0.218], a=[0, 0.15, 0.135, 0, 0]), {"signs": (-1,) * 5},
      lambda found, t, ln: found + t.frames + sum(ln.values()) - (ln["d"] + ln["a"]) / 5),
-    # row 1 reads as both conventions: its a, d, theta offset are the figure's, its alpha is not
-    ("modified", CRAIG, {"craig": True}, lambda found, t, ln: found + t.frames + t.joints + (ln["a"] + ln["d"] +
-                                                                                            ln["theta"]) / 5),
+    # compared with the modified table of the figure's arm: rows 2-5 are modified links (a form
+    # difference each, which takes the row's link marks); row 1 (a0 = alpha0 = 0) reads as both
+    # conventions, no difference: its a, alpha, d, theta offset earn a fifth of the links' marks
+    # (the default rubric: 3 + 4 + 5 + 10 / 5 = 14)
+    ("modified", CRAIG, {"craig": True}, lambda found, t, ln: found + t.frames + t.joints + (ln["a"] + ln["alpha"] +
+                                                                                            ln["d"] + ln["theta"]) / 5),
     ("degrees", FIGURE, {"scale": PI / 180}, lambda found, t, ln: found + t.frames + sum(ln.values())),
 ])
 def test_marks_of_tables_read_off_frames(name, table, kw, expected):
