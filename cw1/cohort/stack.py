@@ -20,6 +20,8 @@ candidates (:func:`alternatives`), one at a time, in the order of :func:`candida
 template's file, a C++ target of the template's name, the programs with the part's tag, then
 those that carry no other part's tag (C++ targets before Python files in each group): a 2019
 submission's compiled Q4 node beside a Python 2 leftover ``cw1q4_node.py`` is graded.
+``grade_cohort.py`` passes them to the checker (``--fallback``); the checker, given only
+``--run "rosrun PKG NODE"``, finds them itself in PKG's folder (:func:`untried`).
 """
 from __future__ import annotations
 
@@ -29,7 +31,7 @@ from dataclasses import dataclass
 from typing import Dict, List, Optional, Tuple
 
 __all__ = ["Package", "Node", "find_packages", "select_packages", "programs", "find_node", "package_name",
-           "candidates", "alternatives", "MAX_ALTERNATIVES", "SKIP_DIRS", "is_python_file", "uses_cpp"]
+           "candidates", "alternatives", "untried", "MAX_ALTERNATIVES", "TEMPLATE_FILES", "SKIP_DIRS", "is_python_file", "uses_cpp"]
 
 #: Folders never searched for packages (build results, macOS metadata).
 SKIP_DIRS = ("build", "devel", "install", "__MACOSX", "__pycache__", "node_modules")
@@ -41,6 +43,8 @@ _CPP_SUFFIXES = (".cpp", ".cc", ".cxx", ".c++")
 _TAGS = {"q4": "q4", "q5b": "5b", "q5d": "5d"}
 #: Most other programs tried for a part after the chosen one ended.
 MAX_ALTERNATIVES = 3
+#: The course template's program of each part (the checker's part keys), without ``.py``.
+TEMPLATE_FILES = {"q4": "cw1q4_node", "q5b": "cw1q5b_node", "q5d": "cw1q5d_node"}
 
 
 @dataclass(frozen=True)
@@ -232,3 +236,14 @@ def alternatives(pkg_dir: str, chosen: Node, file: str, part: str, limit: int = 
     """The programs to try, in order, when ``chosen`` (:func:`find_node`'s) ends before its
     part appears: the other :func:`candidates`, at most ``limit``."""
     return [n for n in candidates(pkg_dir, chosen.package, file, part) if n.program != chosen.program][:limit]
+
+
+def untried(pkg_dir: str, package: str, part: str, started=(), file: Optional[str] = None,
+            limit: int = MAX_ALTERNATIVES) -> List[Node]:
+    """The programs of a package folder to try, in order, for a part whose started programs all
+    ended before it appeared: the :func:`candidates` of the part (``file``: the template's program,
+    :data:`TEMPLATE_FILES` by default) without the programs in ``started`` (names as rosrun gets
+    them: ``cw1q4_node.py``, a C++ target), at most ``limit``."""
+    started = set(started)
+    out = candidates(pkg_dir, package, file or TEMPLATE_FILES[part], part)
+    return [n for n in out if n.program not in started][:limit]

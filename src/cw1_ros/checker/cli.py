@@ -25,7 +25,8 @@ class Options:
 
     q4, q5b, q5d, rotmat: parts asked for explicitly; runs, launches: the commands to start;
     fallbacks: the commands to try, in order, for a part whose --run commands all ended before it
-    appeared (each with its part);
+    appeared (each with its part); no_fallback: no other programs but those (the checker finds
+    none by itself, :meth:`automatic_fallbacks`);
     patterns: ((question, frame pattern), ...) from --frames; the service names to look at
     first; base_frame, joint_states; outputs (json, report, junit, logs: paths or None);
     timeout, wait [s]; seed; urdf (None: the package's xacro); argv: the command line.
@@ -38,6 +39,7 @@ class Options:
     runs: Tuple[Command, ...] = ()
     launches: Tuple[Command, ...] = ()
     fallbacks: Tuple[Command, ...] = ()
+    no_fallback: bool = False
     patterns: Tuple[Tuple[str, str], ...] = ()
     zyx_service: str = "/quat2zyx"
     rodrigues_service: str = "/quat2rodrigues"
@@ -73,6 +75,27 @@ class Options:
                     out.setdefault(k, "started by %s" % c.text)
         return out
 
+    def automatic_fallbacks(self):
+        """Where the checker looks for a part's other programs by itself: {part: [(package, the
+        programs the --run commands start)]}, one entry per package a ``--run "rosrun PKG NODE"``
+        of the part runs, in order; the parts a --fallback names are left out (the given ones
+        replace these), and every part with --no-fallback."""
+        if self.no_fallback:
+            return {}
+        given = {c.parts[0] for c in self.fallbacks}
+        started = [c.argv[1:3] for c in self.runs if c.argv[0] == "rosrun" and len(c.argv) >= 3]
+        out = {}
+        for c in self.runs:
+            if c.argv[0] != "rosrun" or len(c.argv) < 3:
+                continue
+            for part in c.parts:
+                if part in given:
+                    continue
+                entries = out.setdefault(part, [])
+                if all(pkg != c.argv[1] for pkg, _ in entries):
+                    entries.append((c.argv[1], tuple(dict.fromkeys(f for p, f in started if p == c.argv[1]))))
+        return out
+
     @property
     def command_line(self) -> str:
         return " ".join(shlex.quote(a) for a in ("check_submission.py",) + self.argv)
@@ -96,7 +119,11 @@ def _parser():
                         "q5d) says which part its node answers, else its file name tells (cw1q5b_node.py)")
     p.add_argument("--fallback", action="append", default=[], metavar='"[PART=]rosrun PKG NODE"',
                    help="start this command when every --run command of its part has ended before the part "
-                        "appeared (repeatable: tried in order, one at a time); its part as for --run")
+                        "appeared (repeatable: tried in order, one at a time); its part as for --run. Without "
+                        "one, the checker tries the part's other programs in the --run package's folder")
+    p.add_argument("--no-fallback", action="store_true",
+                   help="try no program by itself when a part's --run commands end (a --fallback given is "
+                        "still tried)")
     p.add_argument("--launch", action="append", default=[], metavar='"[PART=]roslaunch PKG FILE"',
                    help="start this launch file before checking and stop it after (repeatable)")
     p.add_argument("--frames", action="append", default=[], metavar="[5b=|5d=]PATTERN",
@@ -158,7 +185,7 @@ def parse_args(argv=None) -> Options:
             key = asked[0]
         patterns[key] = pat.lstrip("/")
     return Options(q4=a.q4, q5b=a.q5b, q5d=a.q5d, rotmat=a.rotmat, runs=tuple(runs), launches=tuple(launches),
-                   fallbacks=tuple(fallbacks), patterns=tuple(sorted(patterns.items())), zyx_service=a.zyx_service,
+                   fallbacks=tuple(fallbacks), no_fallback=a.no_fallback, patterns=tuple(sorted(patterns.items())), zyx_service=a.zyx_service,
                    rodrigues_service=a.rodrigues_service, rotmat_service=a.rotmat_service,
                    base_frame=a.base_frame.lstrip("/"), joint_states=a.joint_states, json=a.json, report=a.report,
                    junit=a.junit, logs=a.logs, timeout=a.timeout, wait=a.wait, seed=a.seed,

@@ -9,6 +9,7 @@ what was graded).
 import os
 import shutil
 import signal
+import subprocess
 import tempfile
 import threading
 import time
@@ -20,12 +21,13 @@ import numpy as np
 
 from cw1 import checking as ck
 from cw1.checking import logs
+from cw1.cohort import stack
 from cw1.models import JOINT_NAMES, YOUBOT_5D
 
 from . import robust
 from .common import CannotCheck, Interrupted, NODE_NAME, ignored_node, master_online, node_pid, \
     node_program, package_path, poll, system_state
-from .processes import Command, Processes
+from .processes import Command, Processes, parse_command
 from .q4 import SERVICES, ServiceFinder, grade_service
 from .q5 import FrameSet, Q5Run, assign_questions, find_sets
 from .report import CheckRun, ProcessInfo
@@ -86,6 +88,9 @@ class Session:
         self._fallbacks = {}                        # part -> the --fallback commands not tried yet
         for cmd in options.fallbacks:
             self._fallbacks.setdefault(cmd.parts[0], []).append(cmd)
+        self._automatic = options.automatic_fallbacks()     # part -> where to look when its programs end
+        self.find_package = package_dir             # a package's folder, or None
+        self.found_itself = set()                   # the fallback commands the checker found by itself
         self.tried = {}                             # part -> [(the ended Proc, the command started after it)]
 
     # --- starting ----------------------------------------------------------------------------
@@ -222,18 +227,44 @@ class Session:
             self.q5.learn(self.sets)
 
     def _next_program(self, found) -> bool:
-        """Start the next --fallback of each part whose commands have all ended before the part
-        appeared; True when one was started."""
+        """Start the next fallback of each part whose commands have all ended before the part
+        appeared (the --fallback commands, else the programs :meth:`programs_found` finds, looked
+        for then); True when one was started."""
         started = False
-        for part, cmds in self._fallbacks.items():
+        for part in list(dict.fromkeys(list(self._fallbacks) + list(self._automatic))):
             keys = [k for k in (("q4_zyx", "q4_rodrigues") if part == "q4" else (part,)) if k in self.expected]
             procs = [p for p in self.procs.items if part in p.command.parts]
-            if cmds and keys and not all(k in found for k in keys) and procs and all(p.exited_early for p in procs):
+            if not (keys and not all(k in found for k in keys) and procs and all(p.exited_early for p in procs)):
+                continue
+            if part in self._automatic:
+                self._fallbacks[part] = self.programs_found(part, self._automatic.pop(part))
+            cmds = self._fallbacks.get(part)
+            if cmds:
                 cmd = cmds.pop(0)
                 self.tried.setdefault(part, []).append((procs[-1], cmd))
                 self.procs.start(cmd)
                 started = True
         return started
+
+    def programs_found(self, part, where) -> List[Command]:
+        """The commands of a part's other programs, found by the checker: ``where`` is
+        [(package, programs the --run commands start)] (:meth:`Options.automatic_fallbacks`); each
+        package's folder (:attr:`find_package`) gives :func:`cw1.cohort.stack.untried`, at most
+        ``MAX_ALTERNATIVES`` in all, each run as ``rosrun PKG PROGRAM`` (a C++ target from the
+        devel space's lib/PKG) under a node name of its own."""
+        names = [p.command.node_name for p in self.procs.items] + [c.node_name for c in self.opts.fallbacks]
+        out = []
+        for package, programs in where:
+            folder = self.find_package(package)
+            if not folder:
+                continue
+            for node in stack.untried(folder, package, part, programs):
+                if len(out) < stack.MAX_ALTERNATIVES and all(c.text != node.command for c in out):
+                    cmd = parse_command("%s=%s" % (part, node.command), "run", names)
+                    names.append(cmd.node_name)
+                    out.append(cmd)
+        self.found_itself.update(out)
+        return out
 
     def _program_rows(self):
         """An ADVICE row "program" in each found part whose first program ended before it
@@ -241,14 +272,16 @@ class Session:
         for part, tried in self.tried.items():
             ended = ", ".join("%s (%s)" % (p.command.text, p.exit_words()) for p, _ in tried)
             graded = tried[-1][1].text
+            how = (" (found by the checker in %s's folder; --no-fallback grades the --run program only)"
+                   % tried[-1][1].argv[1] if tried[-1][1] in self.found_itself else "")
             for key in (("q4_zyx", "q4_rodrigues", "q4_rotmat") if part == "q4" else (part,)):
                 result = self.results.get(key)
                 if result is None or not result.found:
                     continue
                 first = tried[0][0]
                 row = ck.Check(result.checks[0].part if result.checks else ck.PART_LABELS[key], "program", ck.ADVICE,
-                               "graded %s, another program of the package: %s ended before the part appeared"
-                               % (graded, ended), diagnosis="%s ended before the part appeared: %s; %s was graded "
+                               "graded %s, another program of the package: %s ended before the part appeared%s"
+                               % (graded, ended, how), diagnosis="%s ended before the part appeared: %s; %s was graded "
                                "instead" % (first.command.text, first.cause(), graded))
                 result.checks.insert(min(1, len(result.checks)), row)
 
@@ -363,7 +396,7 @@ class Session:
     # --- the end -----------------------------------------------------------------------------
     def missing_parts(self):
         """A PartResult for each expected part that was not found, saying why (and, in each found
-        part graded on a --fallback program, the row that says so)."""
+        part graded on another program than its --run one, the row that says so)."""
         self._program_rows()
         for key, why in self.expected.items():
             if key in self.results:
@@ -426,6 +459,24 @@ class Session:
         self.procs.stop()
         if thread is not None:
             thread.join(2.0)
+
+
+def package_dir(name) -> Optional[str]:
+    """The folder of a ROS package in the caller's sourced workspaces (rospkg, else ``rospack
+    find``), or None."""
+    try:
+        import rospkg
+        return rospkg.RosPack().get_path(name)
+    except ImportError:
+        pass
+    except Exception:       # rospkg.ResourceNotFound, an unreadable ROS_PACKAGE_PATH
+        return None
+    try:
+        out = subprocess.run(["rospack", "find", name], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                             timeout=30, check=True, text=True).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out if out and os.path.isdir(out) else None
 
 
 def _no_service_cause(dead, procs, unloadable: str, seen, wait) -> str:
