@@ -112,7 +112,8 @@ class CheckSelfTest(unittest.TestCase):
         self.assertIn("A1 (from /check_fkine_other)", out)      # the frames it did see are listed
 
     def test_a_part_that_dies_is_missing_with_its_error(self):
-        rc, out, cases, data = run_checker("--wait", "10", "--run", "q5b=rosrun cw1 no_such_node.py")
+        # --no-fallback: else the checker would grade this package's own cw1q5b_node.py instead
+        rc, out, cases, data = run_checker("--wait", "10", "--no-fallback", "--run", "q5b=rosrun cw1 no_such_node.py")
         self.assertEqual(rc, 1, out)
         part = data["parts"][0]
         self.assertEqual((part["part"], part["verdict"]), ("q5b", "missing"))

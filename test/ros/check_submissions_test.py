@@ -7,7 +7,10 @@ show (README.md there).  Each stack is copied into a temporary catkin workspace 
 (never with this package).  A check runs three node programs at once, one per part, the way a
 marker runs a submission; each test asserts, per part, the verdict, the check that fails or
 advises and the words of its named cause (from the --json result and the report), not only the
-exit status.
+exit status.  The stacks hold many variants of a node side by side, so a check runs with
+--no-fallback (a marker checking one variant: a node that dies is missing with its error)
+unless it asks for the checker's own fallback; cpp_layout (a C++ Q4 node beside a Python 2
+leftover cw1q4_node.py) shows that one.
 """
 import json
 import os
@@ -29,7 +32,7 @@ PKG = "cw1"
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 CHECKER = os.path.join(ROOT, "scripts", "check_submission.py")
 FIXTURES = os.path.join(ROOT, "test", "fixtures", "submissions")
-STACKS = ("msgs_layout", "flat_layout", "float32_layout", "rows_layout")
+STACKS = ("msgs_layout", "flat_layout", "float32_layout", "rows_layout", "cpp_layout")
 Q4 = "q4=rosrun cw1q4 %s.py"
 B = "q5b=rosrun cw1q5 %s.py"
 D = "q5d=rosrun cw1q5 %s.py"
@@ -93,12 +96,14 @@ class CheckSubmissionsTest(unittest.TestCase):
         shutil.rmtree(cls.tmp, ignore_errors=True)
 
     # --- running and reading a check -------------------------------------------------------
-    def check(self, runs, stack="msgs_layout", options=(), env=None, name=None):
-        """Run the checker on ``runs``; (exit status, output, {part: part dict}, report text)."""
+    def check(self, runs, stack="msgs_layout", options=(), env=None, name=None, fallback=False):
+        """Run the checker on ``runs``; (exit status, output, {part: part dict}, report text).
+        fallback: let the checker try the package's other programs by itself (else
+        --no-fallback: the stacks hold many variants of each node side by side)."""
         name = name or "check_%d" % int(time.monotonic() * 1000)
         result, report = os.path.join(self.tmp, name + ".json"), os.path.join(self.tmp, name + ".md")
         args = [sys.executable, CHECKER, *options, "--timeout", "5", "--json", result, "--report", report,
-                "--logs", os.path.join(self.tmp, name + "_logs")]
+                "--logs", os.path.join(self.tmp, name + "_logs")] + ([] if fallback else ["--no-fallback"])
         for r in runs:
             args += ["--run", r]
         proc = subprocess.run(args, env=env or self.env[stack], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
@@ -304,6 +309,30 @@ class CheckSubmissionsTest(unittest.TestCase):
                                {"service": ["SyntaxError"], "process": ["SyntaxError", "cw1q4_node_py2.py line 4"]})
         self.assertEqual([p["exit"] for p in data["processes"]], [1, 1])
         self.assertTrue(all(c["cause"] for c in got.values()), self.out)
+
+    def test_the_checker_finds_the_other_program_of_the_package_itself(self):
+        """A 2019-style cw1q4: its C++ cw1q4_node (built by the package) beside the template's
+        cw1q4_node.py in Python 2.  A marker runs the template's file, with no --fallback: the
+        checker finds the C++ node in the package's folder and grades it, saying so; with
+        --no-fallback the part is missing with the leftover's error."""
+        run = ("rosrun cw1q4 cw1q4_node.py",)
+        rc, parts, data = self.check(run, stack="cpp_layout", fallback=True)
+        self.assertEqual(rc, 0, self.out)
+        program = {"program": ["graded rosrun cw1q4 cw1q4_node, another program of the package",
+                               "rosrun cw1q4 cw1q4_node.py (exit status 1) ended before the part appeared",
+                               "found by the checker in cw1q4's folder", "SyntaxError", "cw1q4_node.py line 5",
+                               "rosrun cw1q4 cw1q4_node was graded instead"]}
+        for key in ("q4_zyx", "q4_rodrigues"):
+            got = self.assert_part(parts, key, "pass", {"program": "advice"}, program)
+            self.assertIn("served by /cw1q4_node_2", got["service"]["detail"], self.out)
+        self.assertEqual([(p["command"], p["exit"]) for p in data["processes"]],
+                         [("rosrun cw1q4 cw1q4_node.py", 1), ("rosrun cw1q4 cw1q4_node", None)])
+        rc, parts, data = self.check(run, stack="cpp_layout")
+        self.assertEqual(rc, 1, self.out)
+        for key in ("q4_zyx", "q4_rodrigues"):
+            self.assert_part(parts, key, "missing", {"service": "fail", "process": "fail"},
+                             {"process": ["SyntaxError", "cw1q4_node.py line 5"]})
+        self.assertEqual([(p["command"], p["exit"]) for p in data["processes"]], [("rosrun cw1q4 cw1q4_node.py", 1)])
 
     def test_rotmat2quat_nan_at_the_identity_and_wrong_elsewhere_both_named(self):
         rc, parts, _ = self.check((Q4 % "cw1q4_node_axis_angle",), stack="rows_layout", options=("--rotmat",))
