@@ -576,9 +576,12 @@ def diagnose_table(kind: str, table: Table, model=None, failed: bool = True) -> 
 
 
 def table_json(table: Optional[Table], diagnosis: Optional[Diagnosis]) -> Optional[Dict]:
-    """{"student": [row, ...], "reference": [row, ...], "differences": [...]} for the --json
-    result (docs/checking.md), or None without a table."""
+    """{"student": [row, ...], "reference": [row, ...], "differences": [...], "causes": [...]}
+    for the --json result (docs/checking.md), or None without a table.  "causes" are the
+    sentences the level (a) check's cause joins with "; " (each kind of mistake once), so a
+    report can show them one by one."""
     if table is None or diagnosis is None:
         return None
     return {"student": table.to_json(), "reference": [r.to_json() for r in diagnosis.reference],
-            "differences": [d.to_json() for d in diagnosis.differences]}
+            "differences": [d.to_json() for d in diagnosis.differences],
+            "causes": list(diagnosis.causes)}

@@ -85,11 +85,13 @@ class Difference:
 
 @dataclass
 class DHTable:
-    """The student's table (rows in order), the reference's (may be empty) and the differences."""
+    """The student's table (rows in order), the reference's (may be empty), the differences and
+    the cause sentences of the diagnosis (empty in an older result)."""
 
     student: List[TableRow]
     reference: List[TableRow] = field(default_factory=list)
     differences: List[Difference] = field(default_factory=list)
+    causes: List[str] = field(default_factory=list)
 
     def reference_row(self, row: int) -> Optional[TableRow]:
         return next((r for r in self.reference if r.row == row), None)
@@ -145,7 +147,8 @@ def read_table(obj) -> Optional[DHTable]:
         words = d.get("words")
         diffs.append(Difference(_row_number(d.get("row")), d["param"], d.get("student"), d.get("reference"),
                                 words.strip() if isinstance(words, str) else ""))
-    return DHTable(student, _read_rows(obj.get("reference")), diffs)
+    causes = [c.strip() for c in obj.get("causes") or () if isinstance(c, str) and c.strip()]
+    return DHTable(student, _read_rows(obj.get("reference")), diffs, causes)
 
 
 def part_table(part) -> Optional[DHTable]:
@@ -229,20 +232,26 @@ def _segments(text: str) -> List[str]:
 
 
 def _sentences(cause: str, words: Sequence[str]) -> List[str]:
-    """The sentences of a cause joined with '; ': the table's difference words found in it
-    (which may hold '; ' themselves) each one sentence, the rest split at '; '."""
-    pieces: List[Tuple[bool, str]] = [(False, cause)]
+    """The sentences of a cause joined with '; ': each of ``words`` (the diagnosis's sentences,
+    or in an older result the table's difference words; they may hold '; ' themselves) found
+    in it as a whole sentence -- from the start or a '; ' to the end or a '; ' -- is one
+    sentence, the rest is split at '; '."""
+    spans: List[Tuple[int, int]] = []
     for w in sorted({w for w in words if w}, key=len, reverse=True):
-        out: List[Tuple[bool, str]] = []
-        for found, text in pieces:
-            while not found and w in text:
-                before, _, text = text.partition(w)
-                out += [(False, before), (True, w)]
-            out.append((found, text))
-        pieces = out
+        i = cause.find(w)
+        while i >= 0:
+            j = i + len(w)
+            whole = (i == 0 or cause.endswith("; ", 0, i)) and (j == len(cause) or cause.startswith("; ", j))
+            if whole and not any(a < j and i < b for a, b in spans):
+                spans.append((i, j))
+            i = cause.find(w, i + 1)
     sentences: List[str] = []
-    for found, text in pieces:
-        sentences += [text] if found else [t.strip("; ") for t in _segments(text) if t.strip("; ")]
+    at = 0
+    for i, j in sorted(spans) + [(len(cause), len(cause))]:
+        sentences += [t.strip("; ") for t in _segments(cause[at:i]) if t.strip("; ")]
+        if j > i:
+            sentences.append(cause[i:j])
+        at = j
     return sentences
 
 
@@ -277,7 +286,9 @@ def part_causes(part) -> List[Cause]:
     for v in views:
         if not v.cause or v.status == "pass":
             continue
-        words = [d.words for d in table.differences] if table is not None else []
+        # the diagnosis's own sentences when the result has them (they partition the cause
+        # exactly), else the differences' words (an older result)
+        words = (table.causes or [d.words for d in table.differences]) if table is not None else []
         for text in (_sentences(v.cause, words) if table is not None else [v.cause]):
             add(text, v, v.status == "advice")
     if table is not None and decisive is not None and not any(_failing(v) and v.cause for v in views):

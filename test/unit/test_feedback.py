@@ -71,6 +71,36 @@ def test_the_geometry_cause_sentence_by_sentence():
     assert feedback.part_causes(F.pattern("right")) == []
 
 
+def test_the_diagnosis_sentences_are_the_causes():
+    """A table read off frames (PyKDL) of a node whose readings are indexed by its table's row,
+    in millimetres: a difference's words ("frame 1 turns with arm_joint_2") begin a longer
+    sentence of the cause; the causes are the diagnosis's own sentences, whole, never a piece
+    of one ("…, frame 2 with arm_joint_3, …" left dangling)."""
+    import numpy as np
+    from kdl_ref import table_frames
+    from cw1.checking import q5
+    from cw1.models import YOUBOT_5B as M
+    table = {"a": [v * 1000 for v in M.a], "alpha": list(M.alpha), "d": [v * 1000 for v in M.d],
+             "theta": list(M.theta)}
+    rng = np.random.default_rng(3)
+    obs = []
+    for i in range(12):
+        q = rng.uniform(-2.5, 2.5, 5)
+        obs.append(("r%d" % i, q, table_frames(table, q, drivers=(1, 2, 3, 4, 4))))
+    notes, table_json = q5.frames_diagnosis("5b", obs)
+    shifted = [n for n in notes if n.startswith("frame 1 turns with arm_joint_2, frame 2 with arm_joint_3")]
+    assert len(notes) == 2 and len(shifted) == 1 and "millimetres" in notes[0], notes
+    assert any(d["words"] == "frame 1 turns with arm_joint_2" for d in table_json["differences"])
+    part = {"part": "q5b", "verdict": "fail", "names": ["A1"], "table": table_json,
+            "checks": [{"name": "5b geometry (a)", "status": "fail", "detail": "15 of 21 properties violated",
+                        "cause": "; ".join(notes)}]}
+    assert [c.text for c in feedback.part_causes(part)] == notes
+    # an older result (no "causes" in its table) still gives every sentence, none empty
+    del table_json["causes"]
+    texts = [c.text for c in feedback.part_causes(part)]
+    assert all(t and not t.startswith(",") for t in texts), texts
+
+
 def test_checker_part_result_reads_like_its_json():
     """A PartResult (the checker's own, failures and all) gives the causes its --json gives,
     the cases counted from the failures' notes."""

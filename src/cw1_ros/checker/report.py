@@ -5,6 +5,7 @@ processes with their first errors, the errors that stopped the check).  The JSON
 documented in docs/checking.md ("Machine-readable result").
 """
 import json
+import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from typing import Dict, List
@@ -124,11 +125,14 @@ def write_junit(path: str, run: CheckRun):
 
 
 _md = feedback.cell
+#: A detail line that is one property's worst error ("...: worst 0.002 m at ...").
+_WORST = re.compile(r": worst \S+ \S+ at ")
 
 
 def _failing_cases(c: ck.Check) -> List[str]:
     """The Details of one check that is not PASS: its cause once, its cases (a case's note only
-    where it is not that cause), its worst errors."""
+    where it is not that cause), its worst errors (with a table of cases, only the lines that
+    are not a property's worst error: the table shows those of the failing ones)."""
     out = ["#### %s: %s (%s)" % (c.part, c.name, c.status), ""]
     if c.diagnosis:
         out += ["Cause: %s." % c.diagnosis.rstrip("."), ""]
@@ -138,8 +142,9 @@ def _failing_cases(c: ck.Check) -> List[str]:
             note = "" if f.note == c.diagnosis else f.note
             out.append("| %s |" % " | ".join(_md(v) for v in (f.label, f.given, f.answer, f.expected, f.error, note)))
         out.append("")
-    if c.details:
-        out += ["Worst errors:", ""] + ["- %s" % d for d in c.details] + [""]
+    details = [d for d in c.details if not (c.failures and _WORST.search(d))]
+    if details:
+        out += ["Worst errors:" if not c.failures else "Notes:", ""] + ["- %s" % d for d in details] + [""]
     return out
 
 
