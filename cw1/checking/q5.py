@@ -159,7 +159,8 @@ def near_half_turn(F, tol: float = HALF_TURN_TOL) -> bool:
     part (the template's ``rotmat2q``) give 0/0 or NaN.  Non-finite frames count as False."""
     a = np.atleast_1d(_angles(F))
     ok = np.isfinite(a)
-    return bool(np.any(ok & ((a <= tol) | (a >= _PI - tol))))
+    with np.errstate(invalid="ignore"):     # NaN angles compare False (numpy 1.17 warns)
+        return bool(np.any(ok & ((a <= tol) | (a >= _PI - tol))))
 
 
 # --------------------------------------------------------------------------------------------

@@ -5,7 +5,6 @@ import re
 import numpy as np
 import pytest
 
-import kdl_ref
 import result_fixtures as F
 from cw1 import checking as ck
 from cw1.checking import feedback
@@ -324,6 +323,7 @@ CRAIG = {"a": [0, 0, 0.155, 0.135, 0], "alpha": [0, -PI / 2, 0, 0, -PI / 2], "d"
 def checked_5b(table, **kw):
     """The q5b --json part the checker gives a node publishing PyKDL's frames of ``table``
     (its level checks with the causes joined as the checker joins them, and the table)."""
+    import kdl_ref          # PyKDL (Debian's python3-pykdl) makes the frames
     rng = np.random.default_rng(5)
     obs = [("r%d" % i, q, kdl_ref.table_frames(table, q, **kw)) for i, q in enumerate(rng.uniform(-2, 2, (20, 5)))]
     home = kdl_ref.table_frames(table, np.zeros(5), **kw)[:, :3, 3]
