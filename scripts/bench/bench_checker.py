@@ -45,7 +45,9 @@ SUBMISSIONS = [
     ("correct (template layout)", [Q4, B, D], []),
     ("student style 5b (index, Time.now(), 5 sendTransform)", [Q4, "q5b=rosrun cw1q5 cw1q5b_node_student.py", D], []),
     ("5b node flooding /tf", [Q4, "q5b=rosrun cw1q5 cw1q5b_node_flood.py", D], []),
-    ("5d node dies at import", [Q4, B, "q5d=rosrun cw1q5 cw1q5d_node_syntax.py"], []),
+    # --no-fallback: the fixture package holds the right cw1q5d_node.py beside it, which the
+    # checker would otherwise grade instead (the part's other programs)
+    ("5d node dies at import", [Q4, B, "q5d=rosrun cw1q5 cw1q5d_node_syntax.py"], ["--no-fallback"]),
 ]
 
 
