@@ -52,7 +52,8 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from cw1.models import JOINT_NAMES, YOUBOT_5B
-from .identify import ANG_TOL, POS_TOL, Row, Table, _wrap
+from .identify import Row, Table, _wrap
+from .tolerances import ANG_TOL, POS_TOL
 
 __all__ = ["MODIFIED_WORDS", "NO_FUNCTION_WORDS", "RefRow", "Difference", "Diagnosis", "family_5b", "family_5d",
            "modified_of", "diagnose_table", "table_json"]

@@ -60,6 +60,7 @@ from typing import Dict, List, Optional, Tuple
 import numpy as np
 
 from cw1.models import JOINT_NAMES
+from .tolerances import ANG_TOL, POS_TOL
 
 __all__ = ["FORMS", "DEGREES", "MILLIMETRES_REACH", "RIGID_FRAME_TOL", "Row", "Table", "identify_table"]
 
@@ -72,10 +73,6 @@ MILLIMETRES_REACH = 10.0
 #: Largest |R^T R - I| (and |det R - 1|) of a frame's rotation part that counts as rigid.
 RIGID_FRAME_TOL = 1e-4
 
-#: Q5: positions [m] (3-decimal DH numbers pass, the 2 mm of a wrong d1 does not); a fit's tolerance.
-POS_TOL = 5e-4
-#: Q5: angles [rad]; a fit's tolerance.
-ANG_TOL = 2e-3
 
 
 @dataclass(frozen=True)

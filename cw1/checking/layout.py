@@ -22,17 +22,14 @@ from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
-__all__ = ["LayoutError", "Layout", "map_layout", "FLOAT64_RANGE_SLACK", "FLOAT32_RANGE_SLACK"]
+from .tolerances import FLOAT32_RANGE_SLACK, FLOAT64_RANGE_SLACK, PRECISION_TOL, ROT_TOL
+
+__all__ = ["LayoutError", "Layout", "map_layout"]
 
 
 class LayoutError(ValueError):
     """A request or response whose fields cannot be mapped to the values checked."""
 
-
-#: Rounding allowed beyond the angle ranges (pi, pi/2) for float64 fields [rad].
-FLOAT64_RANGE_SLACK = 1e-9
-#: The same for float32 fields: two float32 ulps at pi (about 4.8e-7 rad).
-FLOAT32_RANGE_SLACK = float(2.0 * np.spacing(np.float32(np.pi)))
 
 _FLOAT_TYPES = ("float64", "float32")
 _WRAPPED = ("std_msgs/Float64", "std_msgs/Float32")
@@ -117,7 +114,6 @@ class Layout:
         """Error below which a right answer counts as precise: cw1.checking.PRECISION_TOL for
         float64 fields, cw1.checking.ROT_TOL for float32 ones (an answer right to float32 is
         never precision advice)."""
-        from .q4 import PRECISION_TOL, ROT_TOL
         return ROT_TOL if self.dtype == "float32" else PRECISION_TOL
 
     def delivered(self, values) -> Tuple[float, ...]:

@@ -50,12 +50,12 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from cw1 import rotations
-from .layout import FLOAT64_RANGE_SLACK, Layout, LayoutError, map_layout
+from .layout import Layout, LayoutError, map_layout
 from .results import ADVICE, FAIL, PASS, Check, Failure, format_numbers
+from .tolerances import (PRECISION_TOL, RANGE_SLACK, ROT_TOL, TINY_DIRECTION_TOL, TINY_LOST_RATIO,
+                         TINY_REL_TOL, TINY_SIZE_RANGE, UNIT_TOL)
 
 __all__ = [
-    "ROT_TOL", "PRECISION_TOL", "RANGE_SLACK", "TINY_REL_TOL", "UNIT_TOL",
-    "TINY_LOST_RATIO", "TINY_SIZE_RANGE", "TINY_DIRECTION_TOL",
     "IDENTITY", "RANDOM", "SIGN", "GIMBAL", "NEAR_GIMBAL", "TINY", "HALF_TURN", "NEGATIVE_W",
     "NON_UNIT", "ROTATION_CATEGORIES", "ADVICE_CATEGORIES", "Q4_SERVICES",
     "RotationCase", "quaternion_cases", "matrix_cases", "Verdict",
@@ -64,27 +64,6 @@ __all__ = [
     "describe_failures", "case_features", "SERVICE_ERROR_WORDS", "HANGS",
     "grade_rotation_service", "classify_service",
 ]
-
-#: Q4: largest entry of |R(answer) - R(expected)| accepted.
-ROT_TOL = 1e-6
-#: Q4: an answer farther than this from exact (but within ROT_TOL) is reported as advice.  The
-#: usual matrix or asin formulas lose about 1e-16 / delta at delta rad from gimbal lock (3e-8 at
-#: 1e-8), which passes.
-PRECISION_TOL = 1e-7
-#: Q4: rounding allowed beyond the angle ranges (pi, pi/2) [rad], float64 fields.
-RANGE_SLACK = FLOAT64_RANGE_SLACK
-#: Q4: tiny-angle answers off by more than TINY_REL_TOL * |exact| (but of the right size and
-#: direction) are advice, "imprecise".
-TINY_REL_TOL = 1e-6
-#: Tiny angles: an answer shorter than TINY_LOST_RATIO * |exact| (zero included) has lost the
-#: rotation: advice.
-TINY_LOST_RATIO = 1e-3
-#: Tiny angles: |answer| / |exact| outside this range is a wrong size: FAIL.
-TINY_SIZE_RANGE = (0.9, 1.1)
-#: Tiny angles: a direction off by more than this [rad] is wrong: FAIL.
-TINY_DIRECTION_TOL = 1e-2
-#: rotmat2quat: | |q| - 1 | accepted.
-UNIT_TOL = 1e-6
 
 IDENTITY = "identity"
 RANDOM = "random"

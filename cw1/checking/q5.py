@@ -56,11 +56,12 @@ import numpy as np
 from cw1 import dh, urdf_dh
 from cw1.models import JOINT_NAMES, YOUBOT_5B, YOUBOT_5D
 from .diagnose import Diagnosis, diagnose_table, table_json
-from .identify import ANG_TOL, POS_TOL, Table, _project_rotation, _rotation_angles, _wrap, identify_table
+from .tolerances import ANG_TOL, POS_TOL
+from .identify import Table, _project_rotation, _rotation_angles, _wrap, identify_table
 from .results import ADVICE, FAIL, PASS, Check, Failure, format_numbers
 
 __all__ = [
-    "POS_TOL", "ANG_TOL", "HALF_TURN_TOL", "HOME_STACK_5B", "LINK_DISTANCES_5B", "GRIPPER_JOINTS",
+    "HALF_TURN_TOL", "HOME_STACK_5B", "LINK_DISTANCES_5B", "GRIPPER_JOINTS",
     "GRIPPER_POSITIONS", "EXTRA_JOINTS", "TEMPLATE_FRAMES",
     "template_joint_state", "shuffled_joint_state", "joint_state_order",
     "joint_configurations", "near_half_turn", "kinematics_readings", "half_turn_reading", "half_turn_readings",
