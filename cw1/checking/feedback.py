@@ -11,7 +11,9 @@ way:
   the reference's, and their differences; docs/checking.md, "Machine-readable result")
   tolerantly: ``None`` when the part has none (no frames, an older result) or it is unusable;
 * :func:`part_causes` lists a part's causes, each once, most important first, each with the
-  checks it explains (and how many cases); :func:`main_cause` is the first of them;
+  checks it explains (and how many cases); :func:`main_cause` is the first of them; both take
+  ``counted``, the checks whose advice costs marks (a rubric's, :mod:`cw1.cohort.rubric`): their
+  advice counts as a failure there, since it is one for the student's marks;
 * :func:`part_block` gives the Markdown lines of one part: heading, what it was found as, one
   line per cause, the student's table beside the reference with the differing cells marked.
 
@@ -214,8 +216,9 @@ def _failing(view: _View) -> bool:
     return view.status in ("fail", "error")
 
 
-#: What follows '; ' inside one sentence ("d1 = 0.075 m; the figure's is 0.147 m", "A; or B").
-_GOES_ON = ("; or ", "; the ", "; in the ")
+#: What follows '; ' inside one sentence ("d1 = 0.075 m; the figure's is 0.147 m", "A; or B",
+#: "frame 5 at arm_link_5 (d5 = 0.130 m); on the joint positions it is at arm_link_ee ...").
+_GOES_ON = ("; or ", "; the ", "; in the ", "; on the ")
 
 
 def _segments(text: str) -> List[str]:
@@ -260,15 +263,17 @@ def _decisive(views: Sequence[_View]) -> Optional[_View]:
     return next((v for v in failing if v.name.endswith("(a)")), failing[0] if failing else None)
 
 
-def part_causes(part) -> List[Cause]:
+def part_causes(part, counted: Sequence[str] = ()) -> List[Cause]:
     """The causes of one part (a PartResult or a --json part dict), each once, most important
     first: the causes of failed checks, those explaining more checks first, then in the order
     the checks come; then one entry for each failed check no cause explains; then the advice
     (and the advice checks no cause explains).  In a Q5 part with a table, a check's cause is
     sentences joined with '; ' (the table's mistakes, each kind once): each sentence (a
     difference's words found in it, else what lies between '; ') is a cause; when no failed
-    check has a cause, the table's differences are the causes of its level (a) check."""
-    views = _views(part)
+    check has a cause, the table's differences are the causes of its level (a) check.
+    counted: names of checks whose advice costs marks: their advice is taken as a failure."""
+    views = [_View(v.name, "fail", v.detail, v.cause, v.notes, v.cases) if v.status == "advice" and v.name in counted
+             else v for v in _views(part)]
     table = part_table(part)
     order: List[Cause] = []
     by_text = {}
@@ -307,10 +312,10 @@ def part_causes(part) -> List[Cause]:
     return fails + bare + advice
 
 
-def main_cause(part) -> str:
-    """The words of a part's first cause (:func:`part_causes`), or "" when nothing failed or
-    no cause explains it (then the failed check's name and detail)."""
-    causes = [c for c in part_causes(part) if not c.advice]
+def main_cause(part, counted: Sequence[str] = ()) -> str:
+    """The words of a part's first cause (:func:`part_causes`, ``counted`` as there), "" when
+    nothing failed; a failed check no cause explains gives its name and detail."""
+    causes = [c for c in part_causes(part, counted) if not c.advice]
     return (causes[0].text or causes[0].line()) if causes else ""
 
 
@@ -418,10 +423,10 @@ def table_lines(table: DHTable) -> List[str]:
 
 
 def part_block(label: str, part, verdict: str, marks: str = "", level: int = 2,
-               extra: Sequence[str] = ()) -> List[str]:
+               extra: Sequence[str] = (), counted: Sequence[str] = ()) -> List[str]:
     """The Markdown lines of one part: '## label: verdict[, marks]', what it was found as,
-    ``extra`` lines (the marks it lost, ...), its causes (:func:`part_causes`), and its table
-    (Q5 parts with one)."""
+    ``extra`` lines (the marks it lost, ...), its causes (:func:`part_causes`, ``counted`` as
+    there), and its table (Q5 parts with one)."""
     out = ["%s %s: %s%s" % ("#" * level, label, verdict, (", " + marks) if marks else ""), ""]
     names = part.get("names") if isinstance(part, dict) else getattr(part, "names", None)
     if names:
@@ -430,7 +435,7 @@ def part_block(label: str, part, verdict: str, marks: str = "", level: int = 2,
         out += ["Found as %s." % text, ""]
     if extra:
         out += list(extra) + [""]
-    causes = part_causes(part)
+    causes = part_causes(part, counted)
     if causes:
         out += cause_lines(causes) + [""]
     elif verdict == "pass":

@@ -839,7 +839,9 @@ def _level_a_5d(arm: "ReferenceArm", obs, home=None):
 
 
 def _frame5_place(arm, q, F) -> str:
-    """Where frame 5 is relative to arm_link_ee, along joint 5's axis."""
+    """Where frame 5 is relative to arm_link_ee, along joint 5's axis, with its d5 and the d5 of
+    the joint positions (frame 5 at arm_link_ee): "frame 5 at arm_link_5 (d5 = 0.130 m); on the
+    joint positions it is at arm_link_ee (d5 = 0.185 m)"."""
     L = arm.links(q)
     ee, l5 = L[5][:3, 3], L[4][:3, 3]
     u = ee - l5
@@ -852,11 +854,14 @@ def _frame5_place(arm, q, F) -> str:
         return "frame 5 is %.3f m from arm_link_ee, %.3f m off joint 5's axis" % (float(np.linalg.norm(r)), off)
     if abs(s) <= POS_TOL:
         return "frame 5 is at arm_link_ee"
-    where = "before" if s < 0 else "past"
-    text = "frame 5 is %.3f m %s arm_link_ee on joint 5's axis" % (abs(s), where)
-    if abs(s + length) <= POS_TOL:
-        text += ", at arm_link_5"
-    return text
+    # d5 runs along frame 4's z axis, joint 5's axis, from frame 4's origin to frame 5's
+    d5 = float(arm.model.d[4])
+    z4 = dh.fkine(arm.model, q)[3][:3, 2]
+    mine = d5 + s * float(np.sign(np.dot(u, z4)) or 1.0)
+    where = ("at arm_link_5" if abs(s + length) <= POS_TOL else
+             "%.3f m %s arm_link_ee on joint 5's axis" % (abs(s), "before" if s < 0 else "past"))
+    return "frame 5 %s (d5 = %.3f m); on the joint positions it is at arm_link_ee (d5 = %.3f m)" % (
+        where if where.startswith("at ") else "is " + where, mine, d5)
 
 
 def grade_5d(part: str, arm: ReferenceArm, observations, home=None) -> List[Check]:

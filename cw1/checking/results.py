@@ -84,7 +84,9 @@ class PartResult:
     {"student": [row, ...], "reference": [row, ...], "differences": [{"row", "param", "student",
     "reference", "words"}, ...]}, rows {"row", "joint", "sign", "form", "a", "alpha", "d",
     "theta", "residual": {"position", "angle"}, "scale"} (:func:`cw1.checking.diagnose.table_json`,
-    docs/checking.md "Machine-readable result"); None otherwise.
+    docs/checking.md "Machine-readable result"); None otherwise; frames: for a Q5 part with
+    frames, the frames the node sent at home and at its worst reading beside the reference's
+    (:func:`cw1.checking.arm_frames.frames_json`), None otherwise.
     """
 
     key: str
@@ -93,6 +95,7 @@ class PartResult:
     checks: List[Check] = field(default_factory=list)
     why_missing: str = ""
     table: Optional[Dict] = None
+    frames: Optional[Dict] = None
 
     @property
     def label(self) -> str:
@@ -113,11 +116,14 @@ class PartResult:
 
     def to_json(self) -> Dict:
         """{"part", "verdict", "names", "checks": [{"name", "status", "detail", "cause"}]}
-        (statuses in lower case), and "table" (see the class doc) for a Q5 part that has one."""
+        (statuses in lower case), and "table" and "frames" (see the class doc) for a Q5 part
+        that has them."""
         out = {"part": self.key, "verdict": self.verdict, "names": list(self.names),
                "checks": [{"name": c.name, "status": c.status.lower(), "detail": c.summary,
                            "cause": c.diagnosis} for c in self.checks]}
         if self.table is not None and self.key in ("q5b", "q5d"):
             out["table"] = self.table
+        if self.frames is not None and self.key in ("q5b", "q5d"):
+            out["frames"] = self.frames
         return out
 

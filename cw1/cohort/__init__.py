@@ -10,6 +10,7 @@ What runs student code (the build, the sandbox, the checker, the workers) is
 * :mod:`.rubric`: the rubric YAML (``rubric.yaml`` is the default) and marks of a part;
 * :mod:`.results`: the checker's ``--json`` result, a student's record, the status rule;
 * :mod:`.cache`, :mod:`.shard`: re-run keys and shards; :mod:`.buildlog`: a build's first error;
+* :mod:`.limits`: the capacity of a sandbox (processes, memory, disk) in numbers and in words;
 * :mod:`.report`, :mod:`.gradebook`, :mod:`.summary`, :mod:`.summary_md`, :mod:`.chart`:
   the outputs (Markdown, CSV, statistics, PNG); :mod:`.outputs`: writing them, and merging;
 * :mod:`.webpage`, :mod:`.index_page`: the students' HTML pages and the marker's index;

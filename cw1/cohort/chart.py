@@ -1,9 +1,10 @@
 """``OUT/summary.png``: the marks' histogram, the pass rate of each check and the most common
-causes of failures, in one picture (matplotlib with its Agg backend: no display needed; no ROS).
+mistakes, each counted on its own (:func:`cw1.cohort.summary.student_mistakes`), in one picture
+(matplotlib with its Agg backend: no display needed; no ROS).
 
 Each check's bar is split into passed (green), advice (blue: no failure, never painted as one)
-and failed or errored (red), in per cent of the students whose result has the check.  The causes
-are those of failed checks and failed builds only.  Labels are whole: long ones are wrapped onto
+and failed or errored (red), in per cent of the students whose result has the check.  The
+mistakes are those of failed checks (and of advice that costs marks) and failed builds only.  Labels are whole: long ones are wrapped onto
 more lines, never cut off, and each row is as tall as its label needs.
 """
 from __future__ import annotations
@@ -94,9 +95,9 @@ def write_chart(summary: Summary, path: str, title: str = "Cohort"):
         ax.set_ylim(0, y)
         ax.xaxis.get_major_locator().set_params(integer=True)
     else:
-        ax.text(0.5, 0.5, "no named causes of failures", ha="center", va="center", transform=ax.transAxes)
+        ax.text(0.5, 0.5, "no named mistakes", ha="center", va="center", transform=ax.transAxes)
         ax.set_yticks([])
-    ax.set_xlabel("students with this cause of a failure (the most common)")
+    ax.set_xlabel("students who made this mistake (the most common, each counted on its own)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -2,10 +2,10 @@
 
 Columns: ``student, name, status, q4_zyx, q4_rodrigues, [q4_rotmat,] q5b, q5d, total, report``:
 the student key, the full name ("" when the platform gave none), the status (graded, partial,
-build_failed, timeout, error), the marks of each part the rubric grades (``q4_rotmat`` only when
-some student's result has that part), the total, and the report's path relative to OUT.  Marks
-are plain numbers (``25``, ``12.5``); a part that was not checked has 0 (the status says why).
-Rows are sorted by student key.
+build_failed, timeout, limit, error), the marks of each part the rubric grades (``q4_rotmat``
+only when some student's result has that part), the total, and the report's path relative to
+OUT.  Marks are plain numbers (``25``, ``12.5``); a part that was not checked has 0 (the status
+says why).  Rows are sorted by student key.
 """
 from __future__ import annotations
 

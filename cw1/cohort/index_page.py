@@ -2,9 +2,10 @@
 
 One self-contained page (inline CSS, one small inline script, nothing fetched but the files of
 OUT beside it): the gradebook (one row per student: the student's key linking to their page
-``<student>/report.html``, the name, the status, each part's marks with its main cause, the
-total), sortable by any column with a click on its heading (or Enter) and readable as a plain
-table with scripts off; links to the other outputs (the Moodle files, the gradebook CSV, the
+``<student>/report.html``, the name, the status, each part's marks with its main cause and, for a
+Q5 part that lost marks, a small picture of the student's arm beside the reference linking to
+their page, the total), sortable by any column with a click on its heading (or Enter) and
+readable as a plain table with scripts off; links to the other outputs (the Moodle files, the gradebook CSV, the
 summary, ``similarity.html`` when there is one); the summary with its picture; the rubric; the
 run (checker version, when, ``-j``, seconds).
 """
@@ -15,10 +16,11 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 from cw1.checking.results import PART_LABELS
 
+from .limits import capacity_words, no_cgroup_note
 from .rubric import format_marks
 from .webpage import escape, html_page, render_markdown
 
-__all__ = ["INDEX_POLICY", "SORT_SCRIPT", "index_page"]
+__all__ = ["INDEX_POLICY", "SORT_SCRIPT", "MOODLE_LISTS", "index_page"]
 
 #: The index's policy: its inline style and script, images of OUT and data: URLs, nothing else.
 INDEX_POLICY = "default-src 'none'; style-src 'unsafe-inline'; script-src 'unsafe-inline'; img-src 'self' file: data:"
@@ -84,6 +86,9 @@ def _run_facts(run: dict) -> List[Tuple[str, str]]:
         facts.append(("seconds", format_marks(run["seconds"])))
     facts.append(("sandbox", "yes" if run.get("sandbox", True) else "NO (--no-sandbox: %s)" % (
         ", ".join(run.get("no_sandbox_runs") or []) or "this run")))
+    capacity = run.get("capacity") or {}
+    if capacity:
+        facts.append(("capacity", capacity_words(capacity)))
     if run.get("shard"):
         facts.append(("shard", str(run["shard"])))
     if run.get("merged_from"):
@@ -91,6 +96,36 @@ def _run_facts(run: dict) -> List[Tuple[str, str]]:
     if run.get("interrupted"):
         facts.append(("interrupted", "yes: not graded: %s" % (", ".join(run.get("not_graded") or []) or "-")))
     return facts
+
+
+#: The lists of run.json's "moodle" facts, and what each is, as the marker reads them.
+MOODLE_LISTS = (
+    ("submissions_without_row", "Submissions without a worksheet row: their feedback file is in feedback.zip "
+                                "(Moodle matches it to the participant), their grade is not in grades.csv: enter it "
+                                "in Moodle"),
+    ("rows_without_submission", "Worksheet rows without a submission (left blank)"),
+    ("not_graded", "Not graded to the end (status error or timeout): no grade and no feedback file, for you"),
+    ("no_participant", "Submissions without a Moodle participant id: not in grades.csv or feedback.zip"),
+    ("locked", "Rows whose grade Moodle will not take (Grade can be changed: No): unlock them first"),
+)
+
+
+def _moodle_section(moodle: dict) -> List[str]:
+    """What went back to Moodle, and every student or row that did not match, by what it is."""
+    if not moodle:
+        return []
+    out = ['<section id="moodle">', "<h2>Moodle</h2>",
+           "<p>%s grades written %s; %s feedback files in feedback.zip.</p>" % (
+               escape(moodle.get("filled", 0)),
+               "into the worksheet %s" % escape(moodle["worksheet"]) if moodle.get("worksheet")
+               else "into a worksheet made from the cohort (none was given)", escape(moodle.get("feedback_files", 0)))]
+    for key, what in MOODLE_LISTS:
+        items = moodle.get(key) or []
+        if items:
+            out.append('<p class="%s">%s (%d): %s</p>' % (escape(key.replace("_", "-")), escape(what), len(items),
+                                                          escape(", ".join(str(i) for i in items))))
+    out.append("</section>")
+    return out
 
 
 def index_page(rows: Sequence[Dict[str, object]], parts: Sequence[str], part_totals: Dict[str, float],
@@ -101,22 +136,29 @@ def index_page(rows: Sequence[Dict[str, object]], parts: Sequence[str], part_tot
 
     rows: one per student, sorted as shown first: {"student", "name", "status", "total",
     "marks": {part: marks}, "causes": {part: main cause}, "page": the student's page relative to
-    OUT}; parts: the part columns in order; part_totals: {part: its marks}; run: the run's facts
-    (run.json); summary_markdown: summary.md's text (its picture by a relative path);
-    links: (relative path, what it is) of the other outputs, in order.
+    OUT, "limit": the capacity limit its sandbox reached, in words, or "", "pictures": {part: the
+    data: URL of the thumbnail of its picture (a Q5 part that lost marks)}}; parts: the part columns
+    in order; part_totals: {part: its marks}; run: the run's facts (run.json); summary_markdown:
+    summary.md's text (its picture by a relative path); links: (relative path, what it is) of the
+    other outputs, in order.
     """
     title = title or "Cohort: %d students" % len(rows)
     body = ["<h1>%s</h1>" % escape(title)]
     if not run.get("sandbox", True):
         body.append("<p><strong>--no-sandbox: student code ran with the marker's own privileges, network and "
                     "files.</strong></p>")
+    if no_cgroup_note(run):
+        body.append("<p><strong>%s</strong></p>" % escape(no_cgroup_note(run)))
     if links:
         body.append("<p>" + " · ".join('<a href="%s">%s</a>' % (escape(href), escape(what))
                                        for href, what in links) + "</p>")
+    moodle = run.get("moodle") or {}
+    without_row = set(moodle.get("submissions_without_row") or ())
     body += ["<h2>Gradebook</h2>",
              '<p class="note">Click a column\'s heading to sort by it (again: the other way round). Each part '
-             'shows its marks and its main cause (the cause that explains most of its failed checks, or why '
-             'it was not checked).</p>',
+             'shows its marks and its main cause (the cause that explains most of its failed checks, advice '
+             'that cost marks counted, or why it was not checked); a Q5 part that lost marks, a small picture of '
+             'the student\'s arm (solid) beside the reference (dashed), which opens their page.</p>',
              '<table id="gradebook">', "<thead><tr>",
              '<th data-col="student">student</th>', '<th data-col="name">name</th>',
              '<th data-col="status">status</th>']
@@ -128,20 +170,29 @@ def index_page(rows: Sequence[Dict[str, object]], parts: Sequence[str], part_tot
     for r in rows:
         key = str(r["student"])
         cells = ['<td data-sort="%s"><a href="%s">%s</a></td>' % (escape(key), escape(r["page"]), escape(key)),
-                 "<td>%s</td>" % escape(r.get("name") or ""),
-                 '<td class="status-%s">%s</td>' % (escape(r["status"]), escape(r["status"]))]
+                 "<td>%s%s</td>" % (escape(r.get("name") or ""), '<div class="note">no worksheet row</div>'
+                                    if key in without_row else ""),
+                 '<td class="status-%s">%s%s</td>' % (escape(r["status"]), escape(r["status"]),
+                                                     '<div class="cause">%s</div>' % escape(r["limit"])
+                                                     if r.get("limit") else "")]
         marks, causes = r.get("marks") or {}, r.get("causes") or {}
+        thumbs = r.get("pictures") or {}
         for part in parts:
             m = float(marks.get(part, 0.0))
             cause = causes.get(part) or ""
-            cells.append('<td class="num" data-sort="%s">%s%s</td>' % (
+            thumb = str(thumbs.get(part) or "")
+            cells.append('<td class="num" data-sort="%s">%s%s%s</td>' % (
                 escape(format_marks(m)), escape(format_marks(m)),
-                '<div class="cause">%s</div>' % escape(cause) if cause else ""))
+                '<div class="cause">%s</div>' % escape(cause) if cause else "",
+                '<a class="arm" href="%s"><img src="%s" alt="%s: the arm beside the reference" width="120" '
+                'height="90"></a>' % (escape(r["page"]), escape(thumb), escape(PART_LABELS.get(part, part)))
+                if thumb.startswith("data:image/png;base64,") else ""))
         total = float(r.get("total") or 0.0)
         cells.append('<td class="num" data-sort="%s"><strong>%s</strong></td>' % (
             escape(format_marks(total)), escape(format_marks(total))))
         body.append('<tr data-key="%s">%s</tr>' % (escape(key), "".join(cells)))
     body += ["</tbody>", "</table>"]
+    body += _moodle_section(moodle)
     if summary_markdown.strip():
         body += ['<section id="summary">', render_markdown(_demote(summary_markdown)), "</section>"]
     body.append("<h2>Rubric</h2>")

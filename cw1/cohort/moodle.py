@@ -4,22 +4,33 @@
 offline grading worksheet): a UTF-8 byte order mark, a header row and one row per participant,
 fields quoted as PHP's ``fputcsv`` quotes them (a field with a space, a comma, a quote or a line
 break is quoted, a quote doubled), lines ending in LF (CRLF once a spreadsheet saved it).  Its
-columns, in Moodle's order: ``Identifier`` (``Participant N``), ``Full name``, the identity
-fields the site shows (``Email address``, ``ID number``, …), ``Status``, ``Grade``, ``Maximum
-grade``, ``Grade can be changed``, ``Last modified (submission)``, ``Last modified (grade)``,
-``Feedback comments`` (and others, by the assignment's settings).
+columns, in the order of mod/assign's grading table (``gradingtable.php``), headed by mod_assign's
+English strings: ``Identifier`` (``recordid``: ``Participant N``), ``Full name``, the identity
+fields the site shows (``Email address``, ``ID number``, …), ``Status``, ``Group``
+(``submissionteam``, when students submit in groups), ``Marker`` (with marking allocation),
+``Grade``, ``Maximum Grade`` (``maxgrade``: the language file defines it twice, and the later
+``'Maximum Grade'`` is what Moodle writes; ``Scale`` instead in an assignment graded with a scale),
+``Marking workflow state`` (with marking workflow), ``Grade can be changed``, ``Last modified
+(submission)``, the submission plugins' text (``Online text``), ``Last modified (grade)``, the
+feedback plugins' text (``Feedback comments``), ``Final grade`` and others, by the assignment's
+settings.
 
-Its importer ("Upload grading worksheet") finds the columns by their English headers and needs
-``Identifier``, ``Grade`` and ``Last modified (grade)``; it takes the participant number from
+Its importer ("Upload grading worksheet", ``importgradeslib.php``) finds the columns whose
+header is exactly ``Identifier``, ``Grade`` and ``Last modified (grade)`` (it needs the three)
+and a feedback plugin's own (``Feedback comments``); it takes the participant number from
 ``Identifier`` by cutting ``Participant `` off, reads Grade as a number (``.`` always works as
 the decimal point), skips an empty grade or one outside 0..Maximum grade, and skips the row when
 the grade was changed in Moodle more than 60 s after the worksheet's ``Last modified (grade)``
 (unless "Allow updating records that have been modified more recently in Moodle than in the
-spreadsheet" is ticked).  ``Feedback comments`` is stored as the comment's HTML.
+spreadsheet" is ticked).  ``Feedback comments`` is stored as the comment's HTML.  The grader finds
+those columns the same way (exactly), and the ones only it reads (:data:`READ_COLUMNS`: the
+maximum, ``Full name``, ``Status``, ``Grade can be changed``, ``Scale``) by their header with case
+and surrounding spaces ignored.
 
 :func:`fill_worksheet` writes the marks into a downloaded worksheet: only the ``Grade`` and
 ``Feedback comments`` cells of the rows of graded participants change; every other byte (the
-mark, the other cells, their quoting, the line ends, rows without a submission) stays as it was.
+headers, the mark, the other cells and columns, their quoting, the line ends, rows without a
+submission) stays as it was.
 ``Last modified (grade)`` is left as Moodle wrote it, so a grade a marker changed in Moodle after
 downloading the worksheet is not overwritten by the import.  :func:`make_worksheet` makes a
 worksheet of the same layout from the cohort alone (no download: its ``Last modified (grade)``
@@ -49,17 +60,22 @@ from cw1.checking.results import PART_LABELS
 
 from .rubric import format_marks
 
-__all__ = ["IDENTIFIER", "FULL_NAME", "GRADE", "MAXIMUM", "MODIFIED_GRADE", "FEEDBACK", "PARTICIPANT",
-           "WORKSHEET_COLUMNS", "NOT_GRADED", "FEEDBACK_LIMIT", "FeedbackEntry", "Worksheet", "WorksheetResult",
+__all__ = ["IDENTIFIER", "FULL_NAME", "GRADE", "MAXIMUM", "MODIFIED_GRADE", "FEEDBACK", "PARTICIPANT", "STATUS",
+           "CAN_CHANGE", "SCALE", "READ_COLUMNS", "WORKSHEET_COLUMNS", "NOT_GRADED", "FEEDBACK_LIMIT", "FeedbackEntry", "Worksheet", "WorksheetResult",
            "parse_worksheet", "read_worksheet", "fill_worksheet", "make_worksheet", "format_grade", "scale_grade",
            "feedback_comment", "feedback_folder", "write_feedback_zip", "unmatched_text"]
 
-IDENTIFIER, FULL_NAME, GRADE, MAXIMUM = "Identifier", "Full name", "Grade", "Maximum grade"
-MODIFIED_GRADE, FEEDBACK = "Last modified (grade)", "Feedback comments"
+#: The importer's columns, found by their exact header as Moodle's importer finds them.
+IDENTIFIER, GRADE, MODIFIED_GRADE, FEEDBACK = "Identifier", "Grade", "Last modified (grade)", "Feedback comments"
+#: The columns only the grader reads, found with case and surrounding spaces ignored (Moodle
+#: writes ``Maximum Grade``; ``Maximum grade`` was its other definition, and a spreadsheet may
+#: change case).
+FULL_NAME, STATUS, MAXIMUM, CAN_CHANGE, SCALE = "Full name", "Status", "Maximum Grade", "Grade can be changed", "Scale"
+READ_COLUMNS = (MAXIMUM, FULL_NAME, STATUS, CAN_CHANGE, SCALE)
 #: What Moodle writes before the participant number in Identifier ("Participant 123456").
 PARTICIPANT = "Participant "
 #: The columns of a worksheet made without a download, in Moodle's order.
-WORKSHEET_COLUMNS = (IDENTIFIER, FULL_NAME, "Email address", "Status", GRADE, MAXIMUM, "Grade can be changed",
+WORKSHEET_COLUMNS = (IDENTIFIER, FULL_NAME, "Email address", STATUS, GRADE, MAXIMUM, CAN_CHANGE,
                      "Last modified (submission)", MODIFIED_GRADE, FEEDBACK)
 _REQUIRED = (IDENTIFIER, GRADE, MODIFIED_GRADE)
 #: The statuses whose marks are not written into Moodle: the grader could not check the submission
@@ -97,11 +113,15 @@ class Worksheet:
         return len(self.records) - 1
 
     def column(self, name: str) -> int:
-        """The index of a column (by its header, spaces around it ignored), -1 when there is none."""
-        for i, h in enumerate(self.header):
-            if h.strip() == name:
-                return i
-        return -1
+        """The index of an importer's column: the first whose header is exactly ``name``, as
+        Moodle's importer compares them; -1 when there is none."""
+        return next((i for i, h in enumerate(self.header) if h == name), -1)
+
+    def find(self, name: str) -> int:
+        """The index of a column only the grader reads: the first whose header is ``name`` with
+        case and surrounding spaces ignored; -1 when there is none."""
+        want = name.strip().casefold()
+        return next((i for i, h in enumerate(self.header) if h.strip().casefold() == want), -1)
 
     def cell(self, row: int, column: int) -> str:
         fields = self.records[row + 1].fields
@@ -173,7 +193,9 @@ def _split_records(text: str) -> List[_Row]:
 def parse_worksheet(data: bytes) -> Worksheet:
     """The :class:`Worksheet` of a downloaded file's bytes.  ValueError when it is not UTF-8, has
     no header, lacks a column the importer needs (Identifier, Grade, Last modified (grade)) or
-    has a row whose cells are more or fewer than the header's."""
+    the maximum (Maximum Grade), belongs to an assignment graded with a scale (a Scale column), or
+    has a row whose cells are more or fewer than the header's; a missing column is named with the
+    headers the file has."""
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -184,10 +206,18 @@ def parse_worksheet(data: bytes) -> Worksheet:
         raise ValueError("the worksheet is empty")
     header = [_unquote(f) for f in records[0].fields]
     sheet = Worksheet(bom, header, records)
+    has = ", ".join(header) or "no headers"
     missing = [c for c in _REQUIRED if sheet.column(c) < 0]
     if missing:
         raise ValueError("the worksheet has no column %s (it has: %s); Moodle's importer needs Identifier, "
-                         "Grade and Last modified (grade)" % (", ".join(missing), ", ".join(header)))
+                         "Grade and Last modified (grade), headed exactly so" % (", ".join(missing), has))
+    if sheet.find(SCALE) >= 0:
+        raise ValueError("the worksheet has a Scale column: its assignment is graded with a scale, whose grades "
+                         "are the scale's words, and grade_cohort.py gives marks; set the assignment's grade type "
+                         "to Point (Edit settings, Grade) and download the worksheet again")
+    if sheet.find(MAXIMUM) < 0:
+        raise ValueError("the worksheet has no column Maximum Grade (it has: %s): grade_cohort.py scales the "
+                         "marks to each row's maximum" % has)
     for k, r in enumerate(records[1:], start=2):
         if len(r.fields) != len(header):
             raise ValueError("record %d of the worksheet has %d cells, the header %d" % (k, len(r.fields), len(header)))
@@ -246,7 +276,9 @@ class FeedbackEntry:
 class WorksheetResult:
     """What filling a worksheet did: rows filled; rows_without_submission: (identifier, name);
     submissions_without_row: (student key, name); not_graded: (student key, name, status): in the
-    worksheet but left blank (the grader could not grade them); no_participant: students without
+    worksheet but left blank (the grader could not grade them); locked: (identifier, name) of rows
+    filled whose Grade can be changed is No (locked or overridden in Moodle's gradebook: the
+    importer skips them); no_participant: students without
     a Moodle participant id (they cannot go into the worksheet or the zip)."""
 
     filled: int = 0
@@ -256,6 +288,7 @@ class WorksheetResult:
     no_participant: List[Tuple[str, str]] = field(default_factory=list)
     no_feedback_column: bool = False
     names: Dict[str, str] = field(default_factory=dict)
+    locked: List[Tuple[str, str]] = field(default_factory=list)
 
 
 def _clip(text: str, limit: int) -> str:
@@ -309,7 +342,8 @@ def fill_worksheet(sheet: Worksheet, entries: Sequence[FeedbackEntry], rubric_to
     by_id = _entries_by_participant(entries)
     result.no_participant = [(e.student, e.name) for e in entries if not e.participant]
     ident_col, grade_col = sheet.column(IDENTIFIER), sheet.column(GRADE)
-    max_col, feedback_col, name_col = sheet.column(MAXIMUM), sheet.column(FEEDBACK), sheet.column(FULL_NAME)
+    max_col, feedback_col, name_col = sheet.find(MAXIMUM), sheet.column(FEEDBACK), sheet.find(FULL_NAME)
+    can_change = sheet.find(CAN_CHANGE)
     result.no_feedback_column = feedback_col < 0
     seen = set()
     for row in range(sheet.rows):
@@ -325,16 +359,18 @@ def fill_worksheet(sheet: Worksheet, entries: Sequence[FeedbackEntry], rubric_to
         if not entry.graded:
             result.not_graded.append((entry.student, entry.name or name, entry.status))
             continue
-        maximum = _number(sheet.cell(row, max_col)) if max_col >= 0 else None
+        maximum = _number(sheet.cell(row, max_col))
         if maximum is None:
-            raise ValueError("the worksheet's row of %s has no number in Maximum grade (%r): a scale is not "
-                             "supported" % (identifier, sheet.cell(row, max_col) if max_col >= 0 else "no column"))
+            raise ValueError("the worksheet's row of %s has no number in %s (it has %s)"
+                             % (identifier, sheet.header[max_col].strip(), sheet.cell(row, max_col) or "nothing"))
         grade = format_grade(scale_grade(entry.total, rubric_total, maximum))
         sheet.set_cell(row, grade_col, grade)
         if feedback_col >= 0:
             sheet.set_cell(row, feedback_col, feedback_comment(entry, rubric_total, grade, format_grade(maximum),
                                                                page_name))
         result.filled += 1
+        if can_change >= 0 and sheet.cell(row, can_change).strip().casefold() == "no":
+            result.locked.append((identifier, name))
     result.submissions_without_row = [(e.student, e.name) for e in entries if e.participant and e.participant not in seen]
     return result
 
@@ -367,17 +403,17 @@ def feedback_folder(name: str, participant: str) -> str:
 
 
 def write_feedback_zip(path: str, entries: Sequence[FeedbackEntry], names: Optional[Dict[str, str]] = None,
-                       only: Optional[set] = None, page_name: str = "report.html") -> List[str]:
-    """Write the feedback zip: each graded participant's page as ``<folder>/page_name`` (a student the
-    grader could not grade to the end, status error or timeout, has none: their grade is the
-    marker's); names:
-    {participant: full name} to prefer (the worksheet's); only: the participant ids to include
-    (None: all).  Returns the member names, in order."""
+                       page_name: str = "report.html") -> List[str]:
+    """Write the feedback zip: the page of every graded student with a participant id, in the
+    worksheet or not (Moodle's zip importer matches each folder to its participant by itself), as
+    ``<folder>/page_name``; a student the grader could not grade to the end (status error or
+    timeout) has none: their grade is the marker's.  names: {participant: full name} to prefer
+    (the worksheet's).  Returns the member names, in order."""
     names = names or {}
     members = []
     with zipfile.ZipFile(path + ".tmp", "w", zipfile.ZIP_DEFLATED) as zf:
         for e in sorted(entries, key=lambda e: (len(e.participant), e.participant)):
-            if not e.participant or not e.graded or (only is not None and e.participant not in only):
+            if not e.participant or not e.graded:
                 continue
             member = "%s/%s" % (feedback_folder(names.get(e.participant) or e.name, e.participant), page_name)
             info = zipfile.ZipInfo(member, date_time=(2000, 1, 1, 0, 0, 0))
@@ -395,13 +431,18 @@ def unmatched_text(result: WorksheetResult, worksheet: str) -> str:
     sections = [
         ("Worksheet rows without a submission (left blank)", ["%s (%s)" % (i, n) if n else i
                                                               for i, n in result.rows_without_submission]),
-        ("Submissions without a worksheet row (not in grades.csv; their feedback is not in the zip)",
+        ("Submissions without a worksheet row (no grade in grades.csv, which holds the participants Moodle listed "
+         "when the worksheet was downloaded, such as one group's; their feedback file is in feedback.zip, which "
+         "Moodle matches to each participant by itself: enter their grades in Moodle)",
          ["%s (%s)" % (k, n) if n else k for k, n in result.submissions_without_row]),
         ("In the worksheet but not graded to the end (status error or timeout: grade left blank and no feedback "
          "file, for the marker)",
          ["%s (%s): %s" % (k, n, s) if n else "%s: %s" % (k, s) for k, n, s in result.not_graded]),
         ("Submissions without a Moodle participant id (not in grades.csv or the zip)",
          ["%s (%s)" % (k, n) if n else k for k, n in result.no_participant]),
+        ("Rows filled in whose grade Moodle will not take (Grade can be changed: No, the grade is locked or "
+         "overridden in the gradebook; unlock it first, or enter it by hand)",
+         ["%s (%s)" % (i, n) if n else i for i, n in result.locked]),
     ]
     for title, lines in sections:
         out.append("%s: %d" % (title, len(lines)))

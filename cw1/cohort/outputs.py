@@ -3,8 +3,9 @@
 ``OUT/<student>/`` holds what the grading of one student wrote: ``student.json`` (the record,
 written last), ``result.json`` (the checker's result), ``logs/`` (the build's and the checker's
 logs, their ends; ``logs/checker_report.md``, the checker's report).  :func:`write_outputs` makes
-the rest from them with one rubric: every ``OUT/<student>/report.md`` and its page
-``report.html`` (:mod:`.webpage`), ``OUT/gradebook.csv``, ``OUT/summary.md``, ``OUT/summary.png``,
+the rest from them with one rubric: every ``OUT/<student>/report.md``, the pictures of its Q5
+parts that lost marks beside it (``report_q5b.png``, :mod:`.pictures`), its page ``report.html``
+(:mod:`.webpage`, the pictures embedded), ``OUT/gradebook.csv``, ``OUT/summary.md``, ``OUT/summary.png``,
 ``OUT/index.html`` (the marker's page, :mod:`.index_page`), what goes back to Moodle
 (:mod:`.moodle`): ``OUT/moodle/grades.csv`` (the grading worksheet, filled in; made from the
 cohort when no worksheet is given), ``OUT/moodle/feedback.zip`` (the pages, for "Upload multiple
@@ -21,7 +22,7 @@ import os
 import shutil
 from typing import Dict, List, Optional, Tuple
 
-from . import chart, gradebook, index_page, moodle, summary, summary_md, webpage
+from . import chart, gradebook, index_page, moodle, pictures, summary, summary_md, webpage
 from .report import part_marks, student_report
 from .students import participant_id
 from .results import CheckerResult, StudentRecord, read_json, read_result
@@ -83,18 +84,16 @@ def write_moodle(out: str, entries: List[moodle.FeedbackEntry], rubric: Rubric, 
     os.makedirs(folder, exist_ok=True)
     if sheet is not None:
         result = moodle.fill_worksheet(sheet, entries, rubric.total, PAGE)
-        only = {e.participant for e in entries if e.participant} - {k for k, _ in result.submissions_without_row}
     else:
         sheet = moodle.make_worksheet(entries, rubric.total, when, PAGE)
         result = moodle.WorksheetResult(
             filled=sum(1 for e in entries if e.participant and e.graded),
             not_graded=[(e.student, e.name, e.status) for e in entries if e.participant and not e.graded],
             no_participant=[(e.student, e.name) for e in entries if not e.participant])
-        only = None
     with open(os.path.join(folder, "grades.csv.tmp"), "wb") as fh:
         fh.write(sheet.data())
     os.replace(os.path.join(folder, "grades.csv.tmp"), os.path.join(folder, "grades.csv"))
-    members = moodle.write_feedback_zip(os.path.join(folder, "feedback.zip"), entries, result.names, only, PAGE)
+    members = moodle.write_feedback_zip(os.path.join(folder, "feedback.zip"), entries, result.names, page_name=PAGE)
     _write_text(os.path.join(folder, "unmatched.txt"),
                 moodle.unmatched_text(result, os.path.basename(worksheet) if worksheet else "the cohort"))
     return {"worksheet": os.path.abspath(worksheet) if worksheet else "", "filled": result.filled,
@@ -102,7 +101,8 @@ def write_moodle(out: str, entries: List[moodle.FeedbackEntry], rubric: Rubric, 
             "rows_without_submission": [i for i, _ in result.rows_without_submission],
             "submissions_without_row": [k for k, _ in result.submissions_without_row],
             "not_graded": [k for k, _, _ in result.not_graded],
-            "no_participant": [k for k, _ in result.no_participant]}
+            "no_participant": [k for k, _ in result.no_participant],
+            "locked": [i for i, _ in result.locked]}
 
 
 def write_outputs(out: str, keys: List[str], rubric: Rubric, run: dict,
@@ -116,10 +116,12 @@ def write_outputs(out: str, keys: List[str], rubric: Rubric, run: dict,
     for key in sorted(keys):
         record, result, checker_report = load_student(out, key)
         m = part_marks(record, result, rubric)
-        text = student_report(record, result, rubric, checker_report)
+        drawn = pictures.student_pictures(os.path.join(out, key), record, result, rubric)
+        text = student_report(record, result, rubric, checker_report, drawn)
         _write_text(os.path.join(out, key, "report.md"), text)
         who = ("%s (%s)" % (record.name, record.student)) if record.name else record.student
-        page = webpage.report_page(text, "Coursework 1: feedback for %s" % who)
+        page = webpage.report_page(text, "Coursework 1: feedback for %s" % who,
+                                   {p.file: pictures.data_uri(p.png) for p in drawn.values()})
         _write_text(os.path.join(out, key, PAGE), page)
         row = {"student": record.student, "name": record.name, "status": record.status,
                "total": sum(m.values()), "report": "%s/report.md" % key}
@@ -128,9 +130,11 @@ def write_outputs(out: str, keys: List[str], rubric: Rubric, run: dict,
         records.append(record)
         results[key] = result
         marks[key] = m
-        causes = {p: summary.main_cause(record, result, p) for p in rubric.part_keys}
+        causes = {p: summary.main_cause(record, result, p, rubric) for p in rubric.part_keys}
         page_rows.append({"student": record.student, "name": record.name, "status": record.status,
-                          "total": row["total"], "marks": m, "causes": causes, "page": "%s/%s" % (key, PAGE)})
+                          "total": row["total"], "marks": m, "causes": causes, "page": "%s/%s" % (key, PAGE),
+                          "limit": record.limit,
+                          "pictures": {p: pictures.data_uri(pic.thumbnail) for p, pic in drawn.items()}})
         pid = next((participant_id(src) for src in record.sources if participant_id(src)), "")
         entries.append(moodle.FeedbackEntry(
             record.student, pid if pid == record.student else "", record.name, record.status, row["total"],
@@ -223,4 +227,7 @@ def merge(outs: List[str], dest: str, rubric: Optional[Rubric] = None,
     jobs = sorted({run["jobs"] for _, run in runs if isinstance(run.get("jobs"), int)})
     if jobs:
         facts["jobs"] = jobs[0] if len(jobs) == 1 else ", ".join(str(j) for j in jobs)
+    capacities = [run["capacity"] for _, run in runs if isinstance(run.get("capacity"), dict)]
+    if capacities:                  # a shard graded without a cgroup is said of the whole
+        facts["capacity"] = next((c for c in capacities if not c.get("cgroup")), capacities[0])
     return write_outputs(dest, sorted(owner), rubric, facts, worksheet)

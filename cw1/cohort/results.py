@@ -16,12 +16,12 @@ from typing import Dict, List, Optional
 from cw1.checking.feedback import DHTable, read_table
 
 __all__ = ["RESULT_SCHEMA", "RECORD_SCHEMA", "STATUSES", "PART_STATES", "CheckerResult", "parse_result",
-           "read_result", "StudentRecord", "decide_status", "read_json"]
+           "read_result", "StudentRecord", "decide_status", "read_json", "parse_channel"]
 
 RESULT_SCHEMA = 1
 RECORD_SCHEMA = 1
 #: The gradebook's statuses.
-STATUSES = ("graded", "partial", "build_failed", "timeout", "error")
+STATUSES = ("graded", "partial", "build_failed", "timeout", "limit", "error")
 #: What became of one expected part: checked (a verdict pass or fail), missing (the checker did
 #: not find it), no package, no node, not built, not checked (the check timed out or failed).
 PART_STATES = ("checked", "missing", "no package", "no node", "not built", "not checked")
@@ -93,6 +93,25 @@ def read_json(path: str, limit: int = _JSON_LIMIT):
         raise ValueError("%s is not valid JSON (%s)" % (path, exc)) from None
 
 
+def parse_channel(data: bytes, limit: int = _JSON_LIMIT):
+    """(the ``--json`` result object, the Markdown report) of what a checker sent through its
+    ``--result-fd``: one UTF-8 JSON object ``{"schema": 1, "result": {...}, "report": "..."}``.
+    ValueError naming what is wrong (nothing sent, too large, not that object); the result is
+    validated by :func:`parse_result` where it is used."""
+    if not data:
+        raise ValueError("the checker sent nothing through its result channel")
+    if len(data) > limit + 4 * 1024 * 1024:
+        raise ValueError("the checker's result channel carried more than %d bytes" % (limit + 4 * 1024 * 1024))
+    try:
+        frame = json.loads(data.decode("utf-8"))
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise ValueError("what came through the checker's result channel is not valid JSON (%s)" % exc) from None
+    if not isinstance(frame, dict) or frame.get("schema") != RESULT_SCHEMA or not isinstance(frame.get("result"), dict):
+        raise ValueError("what came through the checker's result channel is no result of schema %d" % RESULT_SCHEMA)
+    report = frame.get("report", "")
+    return frame["result"], report if isinstance(report, str) else ""
+
+
 def read_result(path: str) -> CheckerResult:
     """:func:`parse_result` of a JSON file."""
     return parse_result(read_json(path))
@@ -110,7 +129,9 @@ class StudentRecord:
     {--run part: {"command", "how", "path"}}; part_states: {part: one of PART_STATES}; why_parts:
     {part: why it was not checked}; build: {"stack": {...}, "alone": {label: {...}}} with "ok",
     "seconds", "first_error"; check: {"ran", "exit_status", "seconds", "first_error"}; seconds:
-    {"intake", "build", "check", "total"}; sandbox: student code ran in the sandbox.
+    {"intake", "build", "check", "total"}; sandbox: student code ran in the sandbox; limit: the
+    capacity limit the sandbox reached, in words (:meth:`cw1.cohort.limits.Capacity.words`), ""
+    when none.
     """
 
     student: str
@@ -130,6 +151,7 @@ class StudentRecord:
     check: Dict[str, object] = field(default_factory=dict)
     seconds: Dict[str, float] = field(default_factory=dict)
     sandbox: bool = True
+    limit: str = ""
     finished: str = ""
     schema: int = RECORD_SCHEMA
 
@@ -148,16 +170,19 @@ class StudentRecord:
 
 
 def decide_status(intake_error: bool, timed_out: bool, built_any: Optional[bool], check_failed: bool,
-                  part_states: Dict[str, str]) -> str:
+                  part_states: Dict[str, str], limit: bool = False) -> str:
     """The gradebook status of one student.
 
     intake_error: the submission could not be taken in; timed_out: the build or the check ran
     past the wall-time limit; built_any: None when nothing was built (no coursework package),
     else whether any part's packages built; check_failed: the checker exited 2, crashed or wrote
-    no readable result; part_states: {expected part: state}.
+    no readable result; part_states: {expected part: state}; limit: the sandbox reached a limit
+    of its capacity and was stopped (status limit: the parts checked before are marked).
     """
     if intake_error:
         return "error"
+    if limit:
+        return "limit"
     if timed_out:
         return "timeout"
     if built_any is False:

@@ -11,7 +11,7 @@ A rubric is a YAML file (the default is ``rubric.yaml`` beside this module; docs
       q5d: {package: cw1q5, file: cw1q5d_node, build: [cw1q5]}
     parts:                                   # the checker's parts (cw1.checking.PARTS)
       q4_zyx: {identity: 2, random: 8, ...}  # check name -> marks
-      q5b: {5b model (b): {marks: 3, advice: 0}, ...}
+      q5d: {5d joint positions (b): {marks: 3, advice: 0}, ...}
       q5d:                                   # Q5 by the DH table read off the frames
         table: {check: 5d DH frames (a), frames: 4, joints: 5, links: 10}
     rodrigues: rotation_vector               # or also_classical: tan(theta/2)·u earns too
@@ -205,6 +205,21 @@ class Rubric:
         "cause"}], "table"}); 0 when the part is absent or missing.  A check named twice counts
         once (its first row)."""
         return sum(m for _, m, _ in self.part_breakdown(part, result_part))
+
+    def counted_advice(self, part: str, result_part: Optional[dict]) -> Tuple[str, ...]:
+        """The checks of a part whose advice costs marks here (advice worth less than the check's
+        marks): for the student's marks that advice is a failure, and its cause is said as one."""
+        checks = self.parts.get(part, {})
+        out, seen = [], set()
+        for check in (result_part or {}).get("checks") or ():
+            name = check.get("name") if isinstance(check, dict) else None
+            if name in seen:
+                continue                                   # a check named twice counts once (its first row)
+            seen.add(name)
+            cm = checks.get(name)
+            if cm is not None and str(check.get("status", "")).lower() == "advice" and cm.advice < 1 and cm.marks > 0:
+                out.append(name)
+        return tuple(out)
 
     def part_breakdown(self, part: str, result_part: Optional[dict]) -> List[Tuple[str, float, float]]:
         """[(entry, marks earned, marks)] of one part, in rubric order: each check's, and the

@@ -19,6 +19,10 @@ nodes:
 # Marks of each check, by the check names of the checker's --json result. A number is the
 # marks of a check that passes; advice earns them too. {marks: N, advice: F} earns F * N for
 # advice (0 <= F <= 1). Failed, errored or absent checks earn nothing; a missing part earns 0.
+# Marks go only to what the coursework asks: "5b model (b)" (this package's own twist signs and
+# theta offsets, where the figure allows others) earns nothing, so every valid 5b table earns
+# every mark; "5d joint positions (b)" earns 3, since the template asks for the frames on the
+# joint positions (frame 5 at arm_link_ee).
 # Only checks the checker always reports earn marks here ("frames for every reading", for one,
 # is a row only when some reading got no frames: its failure shows in the geometry anyway).
 # table (Q5 parts): marks by the DH table the checker reads off the frames. When its check
@@ -49,8 +53,7 @@ parts:
     w < 0: 2
   q5b:
     frames found: 3
-    table: {check: 5b geometry (a), frames: 4, joints: 5, links: 10}
-    5b model (b): {marks: 3, advice: 0}
+    table: {check: 5b geometry (a), frames: 4, joints: 6, links: 12}
   q5d:
     frames found: 3
     table: {check: 5d DH frames (a), frames: 4, joints: 5, links: 10}

@@ -38,13 +38,16 @@ class Student:
 
     key: the student key (the folder name under OUT, the gradebook's first column); name: the
     full name when the platform gave one, else ""; sources: the entries of the cohort folder
-    (absolute paths, sorted) that hold the submission; moodle: the key is a participant id.
+    (absolute paths, sorted) that hold the submission; moodle: the key is a participant id;
+    intake_error: why the submission could not be taken in already when the cohort was read (a
+    download zip's entry past the intake limits), else "".
     """
 
     key: str
     name: str = ""
     sources: List[str] = field(default_factory=list)
     moodle: bool = False
+    intake_error: str = ""
 
     def file_names(self) -> List[str]:
         """The name each source file is taken in as: for a file of Moodle's flat export

@@ -5,6 +5,7 @@ import math
 
 from cw1.checking.results import PART_LABELS
 
+from .limits import no_cgroup_note
 from .rubric import format_marks
 from .summary import Summary
 
@@ -21,12 +22,15 @@ def _cell(text) -> str:
 
 def summary_markdown(summary: Summary, run: dict, picture: str = "summary.png") -> str:
     """The summary page.  run: the run's facts (``OUT/run.json``: sandbox, shard, interrupted,
-    not_graded, skipped_entries, checker_version, rubric_name, merged_from, no_sandbox_runs)."""
+    not_graded, skipped_entries, checker_version, rubric_name, merged_from, no_sandbox_runs,
+    capacity)."""
     out = ["# Cohort summary", ""]
     if not run.get("sandbox", True):
         where = ", ".join(run.get("no_sandbox_runs") or []) or "this run"
         out += ["**--no-sandbox: student code ran with the marker's own privileges, network and files (%s).**"
                 % where, ""]
+    if no_cgroup_note(run):
+        out += ["**%s**" % no_cgroup_note(run), ""]
     facts = ["%d students" % summary.students]
     if run.get("shard"):
         facts.append("shard %s" % run["shard"])
@@ -66,9 +70,12 @@ def summary_markdown(summary: Summary, run: dict, picture: str = "summary.png") 
         out.append("| %s | %s | %d | %d | %d | %d | %s %% |" % (
             PART_LABELS.get(part, part), _cell(name), passed, advice, seen - passed - advice, seen,
             format_marks(100.0 * passed / seen)))
-    out += ["", "## The most common causes", "", "Of failed checks and failed builds (advice below).", ""]
+    out += ["", "## The most common mistakes", "",
+            "Each named mistake on its own, once per student: a DH table's differences by part, row and parameter "
+            "(a kind every row shares, once), the other causes of failed checks (and of advice that costs marks) "
+            "by part, failed builds (advice below).", ""]
     if summary.causes:
-        out += ["| cause | students |", "|---|---|"]
+        out += ["| mistake | students |", "|---|---|"]
         out += ["| %s | %d |" % (_cell(c), n) for c, n in summary.causes]
     else:
         out.append("None named.")

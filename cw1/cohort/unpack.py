@@ -15,19 +15,27 @@ Nothing of the cohort folder is changed: every source is read and its content wr
 Archives found in the submission are unpacked too, one level deep: a zip inside the student's
 zip is unpacked, a zip inside that one is left as it is (advice).  Run bits are kept for owner,
 group and others alike (``0o755`` or ``0o644``); no other mode, owner or time is.
+
+:func:`unpack_download` takes Moodle's "Download all submissions" zip itself: each entry at its
+top (a submission's folder ``<Full name>_<id>_assignsubmission_file[_]/…``, or a file
+``<Full name>_<id>_assignsubmission_file_<file>`` of the flat export Moodle writes when "Download
+submissions in folders" is off) is unpacked as that entry of a cohort folder, under the limits of
+one submission, with the same refusals; :func:`list_download` lists its students.
 """
 from __future__ import annotations
 
 import os
+import shutil
 import stat
 import tarfile
 import zipfile
+from collections import OrderedDict
 from dataclasses import dataclass
-from typing import List, Optional
+from typing import Dict, List, Optional, Tuple
 
-from .students import archive_suffix
+from .students import Student, archive_suffix, list_students, participant_id
 
-__all__ = ["IntakeError", "Limits", "safe_member_path", "stage"]
+__all__ = ["IntakeError", "Limits", "safe_member_path", "stage", "unpack_download", "list_download"]
 
 _CHUNK = 1 << 16
 
@@ -118,37 +126,45 @@ def _make_parent(dest: str, rel: str) -> str:
     return target
 
 
-def _unpack_zip(path: str, dest: str, budget: _Budget, advice: List[str], label: str):
+def _open_zip(path: str, label: str) -> zipfile.ZipFile:
     try:
-        zf = zipfile.ZipFile(path)
+        return zipfile.ZipFile(path)
     except (zipfile.BadZipFile, OSError) as exc:
         raise IntakeError("%s is not a readable zip archive (%s)" % (label, exc)) from None
-    with zf:
+
+
+def _zip_member(zf: zipfile.ZipFile, info: zipfile.ZipInfo, rel: str, dest: str, budget: _Budget,
+                advice: List[str], label: str):
+    """Write one member of a zip (its safe relative path ``rel``) under dest, counted by budget."""
+    mode = info.external_attr >> 16
+    if stat.S_ISLNK(mode):
+        advice.append("%s: the symbolic link %s was skipped" % (label, rel))
+        return
+    if info.is_dir():
+        _make_parent(dest, rel + "/x")
+        return
+    target = _make_parent(dest, rel)
+    if os.path.isdir(target):
+        raise IntakeError("%s: %s is both a file and a folder" % (label, rel))
+    try:
+        with zf.open(info) as src:
+            budget.copy(src, target, "%s: %s" % (label, rel))
+    except (RuntimeError, NotImplementedError, zipfile.BadZipFile, OSError, EOFError) as exc:
+        # RuntimeError: an encrypted member; NotImplementedError: an unknown compression
+        raise IntakeError("%s: cannot unpack %s (%s)" % (label, rel, exc)) from None
+    os.chmod(target, _mode(info.create_system == 3 and bool(mode & stat.S_IXUSR)))
+
+
+def _unpack_zip(path: str, dest: str, budget: _Budget, advice: List[str], label: str):
+    with _open_zip(path, label) as zf:
         for info in zf.infolist():
             budget.entry()
             rel = safe_member_path(info.filename)
             if rel is None:
                 advice.append("%s: the member %r points outside the submission: skipped" % (label, info.filename))
                 continue
-            if not rel:
-                continue
-            mode = info.external_attr >> 16
-            if stat.S_ISLNK(mode):
-                advice.append("%s: the symbolic link %s was skipped" % (label, rel))
-                continue
-            if info.is_dir():
-                target = _make_parent(dest, rel + "/x")
-                continue
-            target = _make_parent(dest, rel)
-            if os.path.isdir(target):
-                raise IntakeError("%s: %s is both a file and a folder" % (label, rel))
-            try:
-                with zf.open(info) as src:
-                    budget.copy(src, target, "%s: %s" % (label, rel))
-            except (RuntimeError, NotImplementedError, zipfile.BadZipFile, OSError, EOFError) as exc:
-                # RuntimeError: an encrypted member; NotImplementedError: an unknown compression
-                raise IntakeError("%s: cannot unpack %s (%s)" % (label, rel, exc)) from None
-            os.chmod(target, _mode(info.create_system == 3 and bool(mode & stat.S_IXUSR)))
+            if rel:
+                _zip_member(zf, info, rel, dest, budget, advice, label)
 
 
 def _unpack_tar(path: str, dest: str, budget: _Budget, advice: List[str], label: str):
@@ -314,3 +330,77 @@ def stage(sources: List[str], dest: str, limits: Optional[Limits] = None,
             with open(src, "rb") as fh:
                 budget.copy(fh, os.path.join(dest, rel), base)
     return advice
+
+
+#: Entries at the top of a download that are no submission (a Mac's resource forks).
+_NOT_SUBMISSIONS = ("__MACOSX",)
+
+
+def unpack_download(path: str, dest: str, limits: Optional[Limits] = None) -> Tuple[Dict[str, str], List[str]]:
+    """Unpack Moodle's "Download all submissions" zip into the folder ``dest`` (made), as the
+    cohort folder it unzips to: every entry at the zip's top (a folder of one submission, or a
+    file of the flat export) under the limits of one submission, with :func:`stage`'s refusals.
+
+    Returns ({entry: why} of the entries that could not be taken in, left in dest empty (an empty
+    folder or file) so that their students are still listed; the advice lines: members skipped).
+    Raises :class:`IntakeError` when the zip cannot be read at all.
+    """
+    limits = limits or Limits()
+    label = os.path.basename(path)
+    os.makedirs(dest, exist_ok=True)
+    errors: Dict[str, str] = {}
+    advice: List[str] = []
+    with _open_zip(path, label) as zf:
+        groups: "OrderedDict[str, List[Tuple[zipfile.ZipInfo, str]]]" = OrderedDict()
+        for info in zf.infolist():
+            rel = safe_member_path(info.filename)
+            if rel is None:
+                advice.append("%s: the member %r points outside the download: skipped" % (label, info.filename))
+                continue
+            top = rel.split("/")[0]
+            if rel and not top.startswith(".") and top not in _NOT_SUBMISSIONS:
+                groups.setdefault(top, []).append((info, rel))
+        # one submission's entries share its limits: a participant's folders (one per submission
+        # plugin) or files (the flat export), else the entry alone
+        owners: "OrderedDict[str, List[str]]" = OrderedDict()
+        for top in groups:
+            owners.setdefault(participant_id(top) or top, []).append(top)
+        for tops in owners.values():
+            budget = _Budget(limits)
+            try:
+                for top in tops:
+                    for info, rel in groups[top]:
+                        budget.entry()
+                        _zip_member(zf, info, rel, dest, budget, advice, label)
+            except (IntakeError, OSError) as exc:
+                for top in tops:
+                    errors[top] = str(exc)
+                    _empty(os.path.join(dest, top), folder=len(groups[top]) > 1 or groups[top][0][1] != top
+                           or groups[top][0][0].is_dir())
+    return errors, advice
+
+
+def _empty(target: str, folder: bool):
+    """Leave an empty folder (or file) at target, whatever was written there."""
+    if os.path.isdir(target) and not os.path.islink(target):
+        shutil.rmtree(target)
+    elif os.path.lexists(target):
+        os.remove(target)
+    if folder:
+        os.makedirs(target)
+    else:
+        open(target, "wb").close()
+
+
+def list_download(path: str, dest: str, limits: Optional[Limits] = None) -> Tuple[List[Student], List[str]]:
+    """(students, skipped entries) of Moodle's download zip, unpacked into ``dest``
+    (:func:`unpack_download`): the students of the cohort folder it unzips to
+    (:func:`cw1.cohort.students.list_students`), a student whose entry could not be taken in
+    carrying why (``Student.intake_error``).  ValueError as for a cohort folder, or when the zip
+    cannot be read."""
+    errors, _ = unpack_download(path, dest, limits)
+    students, skipped = list_students(dest)
+    for s in students:
+        why = [errors[os.path.basename(src)] for src in s.sources if os.path.basename(src) in errors]
+        s.intake_error = why[0] if why else ""          # one submission's entries share one error
+    return students, skipped

@@ -9,14 +9,14 @@ text (nothing is fetched).  :func:`html_page` wraps a body in one page with the 
 CSS and a Content-Security-Policy that allows nothing but that CSS (and, for the marker's index,
 its own inline script and the images beside it); the page reads the same with scripts off.
 :func:`report_page` is a student's feedback page (``OUT/<student>/report.html``, the file in the
-feedback zip): their ``report.md``, rendered.
+feedback zip): their ``report.md``, rendered, its pictures embedded as data: URLs.
 """
 from __future__ import annotations
 
 import functools
 import html
 import re
-from typing import Optional
+from typing import Dict, Optional
 
 __all__ = ["CSS", "REPORT_POLICY", "render_markdown", "html_page", "report_page", "escape"]
 
@@ -46,7 +46,7 @@ a { color: #0b5cad; }
 .cause { color: #5b6570; font-size: 0.86em; min-width: 10em; max-width: 18em; overflow-wrap: anywhere;
          white-space: normal; text-align: left; font-variant-numeric: normal; }
 .status-graded { color: #1b6b33; } .status-partial { color: #8a5a00; }
-.status-build_failed, .status-timeout, .status-error { color: #a12a2f; }
+.status-build_failed, .status-timeout, .status-limit, .status-error { color: #a12a2f; }
 th.sortable { cursor: pointer; }
 th[aria-sort="ascending"]::after { content: " \\25B2"; } th[aria-sort="descending"]::after { content: " \\25BC"; }
 .facts td:first-child { font-weight: bold; white-space: nowrap; }
@@ -79,7 +79,10 @@ def _markdown_class():
 
     class _Targets(Treeprocessor):
         def run(self, root):
+            images = getattr(self.md, "cw1_images", None) or {}
             for el in root.iter():
+                if el.tag == "img" and el.get("src", "") in images:
+                    el.set("src", images[el.get("src")])          # a picture beside the report, embedded
                 if el.tag == "a" and not _safe_target(el.get("href", ""), image=False):
                     del el.attrib["href"]
                 elif el.tag == "img" and not _safe_target(el.get("src", ""), image=True):
@@ -99,10 +102,12 @@ def _markdown_class():
     return markdown.Markdown, _NoRawHtml
 
 
-def render_markdown(text: str) -> str:
-    """The HTML of Markdown text (tables on; raw HTML as text; unsafe link and image targets dropped)."""
+def render_markdown(text: str, images: Optional[Dict[str, str]] = None) -> str:
+    """The HTML of Markdown text (tables on; raw HTML as text; unsafe link and image targets
+    dropped).  images: {relative path of an image in the text: the data: URL it is shown as}."""
     markdown_cls, no_raw = _markdown_class()
     md = markdown_cls(extensions=["tables", no_raw()], output_format="html")
+    md.cw1_images = dict(images or {})
     return md.convert(str(text))
 
 
@@ -121,6 +126,8 @@ def html_page(title: str, body: str, policy: str = REPORT_POLICY, script: Option
     return "\n".join(out) + "\n"
 
 
-def report_page(markdown_text: str, title: str) -> str:
-    """A student's feedback page from their report's Markdown (what the feedback zip holds)."""
-    return html_page(title, render_markdown(markdown_text))
+def report_page(markdown_text: str, title: str, images: Optional[Dict[str, str]] = None) -> str:
+    """A student's feedback page from their report's Markdown (what the feedback zip holds); the
+    images beside the report (its pictures) embedded as data: URLs (``images``, as for
+    :func:`render_markdown`), so the page stays one self-contained file."""
+    return html_page(title, render_markdown(markdown_text, images))

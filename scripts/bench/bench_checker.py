@@ -12,6 +12,13 @@ Part C3  reading a Q5 node's DH table off its frames and naming its mistakes
          (cw1.checking.frames_diagnosis, no ROS, level (a)'s verdict given) at the checker's
          readings: a right table, tables with mistakes, the worst case (no single joint fits:
          every candidate tried); ms per part.
+Part C4  what a Q5 part that lost marks adds: its frames for the --json result
+         (cw1.checking.arm_frames.frames_json), the source line of each wrong value
+         (cw1.checking.source_lines.point_table on the fixture's node file and its imports) and
+         its picture (cw1.checking.arm_picture.render, a PNG of 960 x 720), for a wrong 5b and a
+         wrong 5d table at the checker's readings; ms per part, the PNG's size, and per student
+         (both parts, and matplotlib's import once per process, timed in fresh processes that
+         have numpy already, as the checker has).
 
 Each check starts its own master (the checker's `rosmaster --core`) on a free loopback port.
 The fixture stack is built once in a temporary catkin workspace.
@@ -129,6 +136,70 @@ def identification_part(quick):
     return table, figures
 
 
+def pictures_part(quick):
+    """Part C4: ms per part of the frames JSON, the source lines and the picture; a student's
+    two Q5 parts with matplotlib's import (a fresh process each time)."""
+    import numpy as np
+    from cw1 import checking as ck, dh
+    from cw1.checking import arm_frames, arm_picture, source_lines
+    from cw1.models import YOUBOT_5B
+    arm = ck.reference_arm(str(bl.REPO / "urdf" / "youbot_arm.urdf.xacro"))
+    readings = ck.kinematics_readings(arm.chain.lower, arm.chain.upper, arm=arm)
+    src = STACK / "cw1q5" / "src"
+    m = arm.model
+    cases = [("5b every joint backwards, d1 and d5 wrong", "5b", src / "cw1q5b_node_backwards.py",
+              dh.DHModel(name="backwards", joint_names=YOUBOT_5B.joint_names, a=YOUBOT_5B.a, alpha=YOUBOT_5B.alpha,
+                         d=[0.075, 0, 0, 0, 0.2], theta=YOUBOT_5B.theta, source="bench"), -1.0),
+             ("5d no polarity, d1 = 0.147 (imports the 5b helpers)", "5d", src / "cw1q5d_node_seed.py",
+              dh.DHModel(name="seed", joint_names=m.joint_names, a=m.a, alpha=m.alpha, d=[0.147, 0, 0, 0, 0.218],
+                         theta=m.theta, polarity=[1.0] * 5, offset=m.offset, source="bench"), 1.0)]
+    table = bl.Table("Part C4 - the frames, the source lines and the picture of a part that lost marks",
+                     ["part", "frames JSON ms", "source lines ms", "lines named", "picture ms (median)",
+                      "picture ms (min)", "PNG KB", "thumbnail KB"],
+                     note="At the checker's readings, level (a)'s verdict and the table given (the checker "
+                          "has them): cw1.checking.arm_frames.frames_json, source_lines.point_table (the "
+                          "fixture's node file and the files it imports) and arm_picture.render (960 x 720, "
+                          "quantised to 64 colours with Pillow), matplotlib already imported. Target: a "
+                          "picture < 1 s and <= 90 KB; a student's two parts < 1 s.")
+    figures, per_student = {}, 0.0
+    repeat = 1 if quick else 5
+    for label, kind, node, model, sign in cases:
+        obs = [(lb, q, dh.fkine(model, sign * np.asarray(q))) for lb, q in readings]
+        home = dh.fkine(model, np.zeros(5))
+        failed = ck.level_a_failed(kind, obs, arm, home[:, :3, 3])
+        _, tab = ck.frames_diagnosis(kind, obs, arm, home[:, :3, 3], failed)
+        t_frames = bl.time_call(arm_frames.frames_json, kind, obs, home, tab, arm, failed,
+                                min_time=0.05 if quick else 0.5, repeat=repeat)
+        t_lines = bl.time_call(source_lines.point_table, str(node), tab, min_time=0.05 if quick else 0.5,
+                               repeat=repeat)
+        pointed = source_lines.point_table(str(node), tab)
+        named = sum(1 for a, b in zip(pointed["causes"], tab["causes"]) if a != b)
+        frames = arm_frames.frames_json(kind, obs, home, pointed, arm, failed)
+        data, _ = arm_picture.render(frames, pointed)          # matplotlib imported before the timing
+        t_pic = bl.time_call(arm_picture.render, frames, pointed, min_time=0.0, repeat=repeat, number=1)
+        thumb = arm_picture.thumbnail(frames)
+        table.add(label, "%.2f" % (t_frames["median"] * 1e3), "%.2f" % (t_lines["median"] * 1e3),
+                  "%d of %d causes" % (named, len(tab["causes"])), "%.0f" % (t_pic["median"] * 1e3),
+                  "%.0f" % (t_pic["min"] * 1e3), "%.1f" % (len(data) / 1024.0), "%.1f" % (len(thumb) / 1024.0))
+        figures[label] = {"frames_s": t_frames["median"], "source_lines_s": t_lines["median"],
+                          "picture_s": t_pic["median"], "picture_min_s": t_pic["min"], "png_bytes": len(data),
+                          "thumbnail_bytes": len(thumb), "causes_named": named, "causes": len(tab["causes"])}
+        per_student += t_frames["median"] + t_lines["median"] + t_pic["median"]
+    imports = []
+    code = ("import time, numpy; t = time.perf_counter(); import matplotlib; matplotlib.use('Agg'); "
+            "from matplotlib.figure import Figure; from matplotlib.backends.backend_agg import FigureCanvasAgg; "
+            "import PIL.Image; print(time.perf_counter() - t)")
+    for _ in range(1 if quick else 3):
+        out = subprocess.run([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, check=True).stdout
+        imports.append(float(out.split()[-1]))
+    imported = statistics.median(imports)
+    table.add("a student: both parts, and matplotlib's import", "-", "-", "-",
+              "%.0f" % ((per_student + imported) * 1e3), "-", "-", "-")
+    figures["per_student_s"] = per_student + imported
+    figures["matplotlib_import_s"] = imported
+    return table, figures
+
+
 def _line(text, start):
     for line in text.splitlines():
         if line.startswith(start):
@@ -181,6 +252,9 @@ def main():
         c3, figures["identification"] = identification_part(args.quick)
         c3.print()
         tables.append(c3)
+        c4, figures["pictures"] = pictures_part(args.quick)
+        c4.print()
+        tables.append(c4)
         bl.save_json("bench_checker", {"machine": info, "quick": args.quick, "figures": figures,
                                        "tables": [t.as_dict() for t in tables]}, args.out_dir)
     finally:

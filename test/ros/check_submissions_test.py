@@ -11,11 +11,19 @@ exit status.  The stacks hold many variants of a node side by side, so a check r
 --no-fallback (a marker checking one variant: a node that dies is missing with its error)
 unless it asks for the checker's own fallback; cpp_layout (a C++ Q4 node beside a Python 2
 leftover cw1q4_node.py) shows that one.
+
+A Q5 part whose table is wrong gets a picture beside the report and the source line of each
+wrong value in its causes: the test checks the PNG (its size read from its header), that its
+caption names the report's causes, that the line named is the fixture's line holding the value
+(found in the fixture's text here), and that the frames in the result are those the node sends:
+the same node started again, the recorded readings published, its frames looked up with a tf2
+listener.
 """
 import json
 import os
 import re
 import shutil
+import signal
 import stat
 import subprocess
 import sys
@@ -23,10 +31,14 @@ import tempfile
 import time
 import unittest
 
+import numpy as np
 import rosgraph
+import rospy
 import rostest
+import tf2_ros
+from sensor_msgs.msg import JointState
 
-from support import child_env
+from support import child_env, handshake, transform_to_array
 
 PKG = "cw1"
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -39,6 +51,28 @@ D = "q5d=rosrun cw1q5 %s.py"
 CORRECT = (Q4 % "cw1q4_node", B % "cw1q5b_node", D % "cw1q5d_node")
 KINEMATICS = {"q5b": "5b geometry (a)", "q5d": "5d DH frames (a)"}
 ROBUSTNESS = ("joints by name", "stamps", "tf messages per reading", "unusable joint states", "half-turn frames")
+Q5_SOURCES = os.path.join(FIXTURES, "msgs_layout", "cw1q5", "src")
+PICTURE_SIZE = (960, 720)
+# the template's joint_state_publisher layout: the arm joints, then the gripper's (cw1.checking.q5)
+TEMPLATE_JOINTS = ["arm_joint_%d" % i for i in range(1, 6)] + ["gripper_finger_joint_l", "gripper_finger_joint_r"]
+GRIPPER_POSITIONS = [0.0113, 0.0071]
+
+
+def source_line(program, text):
+    """' — <program> line N: `<the line>`' for the one line of a fixture program that starts with
+    text (leading spaces aside)."""
+    with open(os.path.join(Q5_SOURCES, program), encoding="utf-8") as fh:
+        found = [(i + 1, line.strip()) for i, line in enumerate(fh) if line.strip().startswith(text)]
+    assert len(found) == 1, (program, text, found)
+    return " — %s line %d: `%s`" % (program, found[0][0], found[0][1])
+
+
+def png_size(path):
+    """(width, height) from a PNG's header."""
+    with open(path, "rb") as fh:
+        head = fh.read(24)
+    assert head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR", path
+    return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
 
 
 def build(stack, workspace):
@@ -112,6 +146,7 @@ class CheckSubmissionsTest(unittest.TestCase):
             data = json.load(fh)
         with open(report) as fh:
             text = fh.read()
+        self.report, self.report_text = report, text
         self.assertEqual(data["exit_status"], proc.returncode, proc.stdout)
         self.out = proc.stdout + "\n" + text
         return proc.returncode, {p["part"]: p for p in data["parts"]}, data
@@ -135,6 +170,75 @@ class CheckSubmissionsTest(unittest.TestCase):
                 self.assertIn(w, text, "%s %s\n%s" % (key, check, self.out))
         return got
 
+    def assert_picture(self, part):
+        """The part's picture beside the report (<report stem>_<part>.png): its size, linked from
+        the report, its caption opening with each of the part's causes, the source line left out
+        (the picture is about frames).  Returns the caption lines."""
+        name = os.path.basename(os.path.splitext(self.report)[0]) + "_%s.png" % part["part"]
+        path = os.path.join(os.path.dirname(self.report), name)
+        self.assertTrue(os.path.isfile(path), self.out)
+        self.assertEqual(png_size(path), PICTURE_SIZE)
+        self.assertIn("](%s)" % name, self.report_text)
+        text = self.report_text
+        caption = text[text.index("What the picture ([%s]" % name):].split("\n\n")[1].splitlines()
+        for cause in part["table"]["causes"]:
+            words = re.sub(r" — \S+ line \d+: `.*`$", "", cause)
+            self.assertTrue(any(ln.startswith("- " + words) for ln in caption), "%s\n%s" % (cause, caption))
+        return caption
+
+    def assert_frames_sent(self, program, part, prefix="arm5b_link_"):
+        """The frames of the result are those the node sends: the node started again (its joint
+        states on a topic of this test's own), each recorded reading (home, the worst) published
+        in the template's layout with a stamp, the frames at that stamp looked up with a tf2
+        listener: the same origins and rotations within 1e-6."""
+        if not rospy.core.is_initialized():
+            rospy.init_node("check_submissions_frames", anonymous=True, disable_signals=True)
+        topic = "/check_submissions_frames/joint_states"
+        proc = subprocess.Popen(["rosrun", "cw1q5", program, "__name:=frames_again", "/joint_states:=" + topic],
+                                env=self.env["msgs_layout"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                start_new_session=True)
+        buffer = tf2_ros.Buffer(cache_time=rospy.Duration(1000.0))
+        listener = tf2_ros.TransformListener(buffer)
+        pub = rospy.Publisher(topic, JointState, queue_size=10)
+        stamps = [3000.0]
+
+        def send(q):
+            stamps[0] += 1.0
+            msg = JointState(name=list(TEMPLATE_JOINTS), position=[float(v) for v in q] + GRIPPER_POSITIONS)
+            msg.header.stamp = rospy.Time.from_sec(stamps[0])
+            pub.publish(msg)
+            return msg.header.stamp
+        try:
+            deadline = time.monotonic() + 30.0
+            while (pub.get_num_connections() < 1 or listener.tf_sub.get_num_connections() < 1) and \
+                    time.monotonic() < deadline and proc.poll() is None:
+                time.sleep(0.05)
+            self.assertGreaterEqual(pub.get_num_connections(), 1, "the node started again did not subscribe")
+            handshake(lambda k: send([0.0] * 5), lambda stamp: buffer.can_transform("base_link", prefix + "5", stamp))
+            for key in ("home", "worst"):
+                reading = part["frames"][key]
+                stamp = send(reading["q"])
+                for i, p in enumerate(reading["student"]):
+                    child = prefix + str(i + 1)
+                    self.assertTrue(buffer.can_transform("base_link", child, stamp, rospy.Duration(10.0)), child)
+                    t = buffer.lookup_transform("base_link", child, stamp).transform
+                    xyz = np.array([t.translation.x, t.translation.y, t.translation.z])
+                    quat = np.array([t.rotation.x, t.rotation.y, t.rotation.z, t.rotation.w])
+                    quat /= np.linalg.norm(quat)
+                    self.assertLess(np.abs(xyz - p[:3]).max(), 1e-6, "%s %s: %s against %s" % (key, child, xyz, p))
+                    self.assertLess(min(np.abs(quat - p[3:]).max(), np.abs(quat + p[3:]).max()), 1e-6,
+                                    "%s %s: %s against %s" % (key, child, quat, p))
+        finally:
+            listener.unregister()
+            pub.unregister()
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGINT)
+                try:
+                    proc.wait(15)
+                except subprocess.TimeoutExpired:
+                    os.killpg(proc.pid, signal.SIGKILL)
+                    proc.wait()
+
     def assert_no_process(self, word):
         for entry in os.listdir("/proc"):
             if entry.isdigit():
@@ -153,6 +257,13 @@ class CheckSubmissionsTest(unittest.TestCase):
             self.assert_part(parts, key, "pass", {})
         self.assertEqual([p["exit"] for p in data["processes"]], [None, None, None])
         self.assertIn("Every check passed.", self.out)
+        # a right submission: no picture beside its report, none linked; its frames are in the result
+        stem = os.path.splitext(self.report)[0]
+        self.assertEqual([k for k in ("q5b", "q5d") if os.path.exists("%s_%s.png" % (stem, k))], [])
+        self.assertNotIn("![", self.report_text)
+        for key in ("q5b", "q5d"):
+            self.assertEqual(parts[key]["frames"]["reference_from"], "model")
+            self.assertLess(parts[key]["frames"]["worst"]["error"]["position"], 1e-6)
 
     def test_student_style_passes_its_kinematics_with_three_advice_rows(self):
         """A right 5b table read by index, Time.now() stamps, one sendTransform per frame, the
@@ -167,7 +278,8 @@ class CheckSubmissionsTest(unittest.TestCase):
                                 "half-turn frames": ["rotmat2q"]})
         self.assertEqual(got["5b geometry (a)"]["status"], "pass")
         self.assert_part(parts, "q5d", "pass", {"5d joint positions (b)": "advice"},
-                         {"5d joint positions (b)": ["arm_link_5", "0.055 m"]})
+                         {"5d joint positions (b)": ["frame 5 at arm_link_5 (d5 = 0.130 m); on the joint positions "
+                                                     "it is at arm_link_ee (d5 = 0.185 m)"]})
         got = self.assert_part(parts, "q4_zyx", "fail", words={"random": ["loses its quadrant", "atan2(r32, r33)"]})
         self.assertEqual(got["random"]["status"], "fail")
         self.assertFalse([c for c in got.values() if "w-first" in c["cause"]], self.out)
@@ -228,17 +340,30 @@ class CheckSubmissionsTest(unittest.TestCase):
         rc, parts, _ = self.check((B % "cw1q5b_node_backwards", D % "cw1q5d_node_a4zero"))
         self.assertEqual(rc, 1, self.out)
         self.assert_part(parts, "q5b", "fail")
+        # each wrong value with the fixture's line that holds it (the joints' sense: the angle's line)
+        d_line = source_line("cw1q5b_node_backwards.py", "'d': [0.075, 0.0, 0.0, 0.0, 0.2]")
         self.assert_table(parts["q5b"], [
-            "every joint turns the other way: θi − qi where the table has θi + qi",
-            "d1 = 0.075 m; the figure's is 0.147 m", "d5 = 0.2 m; the figure's is 0.218 m"],
+            "every joint turns the other way: θi − qi where the table has θi + qi"
+            + source_line("cw1q5b_node_backwards.py", "dh_dict['theta'][i] - joints_readings[i]"),
+            "d1 = 0.075 m; the figure's is 0.147 m" + d_line, "d5 = 0.2 m; the figure's is 0.218 m" + d_line],
             [(i, "sign") for i in range(1, 6)] + [(1, "d"), (5, "d")])
+        caption = self.assert_picture(parts["q5b"])
+        self.assertIn("- d1 = 0.075 m; the figure's is 0.147 m: your A1 is 72 mm low", caption)
+        self.assert_frames_sent("cw1q5b_node_backwards.py", parts["q5b"])
         self.assert_part(parts, "q5d", "fail")
         table = self.assert_table(parts["q5d"], [
-            "d1 = 0.147 m; in the URDF the axis of arm_joint_2 is 0.145 m above base_link",
-            "a4 = 0 m; in the URDF joint 5's axis is 0.002 m off joint 4's line"], [(1, "d"), (4, "a")])
+            "d1 = 0.147 m; in the URDF the axis of arm_joint_2 is 0.145 m above base_link"
+            + source_line("cw1q5d_node_a4zero.py", "'d': [0.147, 0.0, 0.0, 0.0, 0.185]"),
+            "a4 = 0 m; in the URDF joint 5's axis is 0.002 m off joint 4's line"
+            + source_line("cw1q5d_node_a4zero.py", "youbot_dh_parameters = {'a': [0.033, 0.155, 0.135, 0.0, 0.0]")],
+            [(1, "d"), (4, "a")])
         self.assertEqual([r["sign"] for r in table["student"]], [-1, 1, 1, 1, -1], self.out)
+        self.assert_picture(parts["q5d"])
         rc, parts, _ = self.check((B % "cw1q5b_node_sixrows_mm",))
         self.assert_part(parts, "q5b", "fail")
+        self.assert_picture(parts["q5b"])
+        self.assertEqual(parts["q5b"]["frames"]["unit"], 0.001)
+        self.assert_frames_sent("cw1q5b_node_sixrows_mm.py", parts["q5b"])
         table = self.assert_table(parts["q5b"], [
             "lengths in millimetres: the frames' origins are 1000 times the arm's (tf lengths are metres)",
             "frame 1 turns with arm_joint_1 and arm_joint_2 together, frame 2 with arm_joint_3, frame 3 with "
@@ -251,6 +376,32 @@ class CheckSubmissionsTest(unittest.TestCase):
         self.assert_part(parts, "q5b", "fail")
         self.assert_table(parts["q5b"], ["modified (Craig) DH frames; the question asks for standard DH "
                                          "(A_i = Rz(θi)·Tz(di)·Tx(ai)·Rx(αi))"], [(i, "form") for i in range(1, 5)])
+
+    def test_named_and_millimetre_values_point_at_their_lines(self):
+        """d1 written as a name assigned once points at its assignment; a wrong length of a node in
+        millimetres is found in millimetres; the seed 5d table's d1 in its own file, its joints'
+        sense at the angle's line of the 5b helper it imports; each part with its picture."""
+        rc, parts, _ = self.check((B % "cw1q5b_node_d1", D % "cw1q5d_node_seed"))
+        self.assertEqual(rc, 1, self.out)
+        self.assert_table(parts["q5b"], ["d1 = 0.075 m; the figure's is 0.147 m"
+                                         + source_line("cw1q5b_node_d1.py", "d1 = 0.075")], [(1, "d")])
+        caption = self.assert_picture(parts["q5b"])
+        self.assertIn("- d1 = 0.075 m; the figure's is 0.147 m: your A1 is 72 mm low", caption)
+        cause = {c["name"]: c for c in parts["q5d"]["checks"]}[KINEMATICS["q5d"]]["cause"]
+        self.assertIn("d1 = 0.147 m; in the URDF the axis of arm_joint_2 is 0.145 m above base_link"
+                      + source_line("cw1q5d_node_seed.py", "'d': [0.147, 0.0, 0.0, 0.0, 0.218]"), cause)
+        self.assertIn("(in the URDF joints 1 and 5 turn about -z)"
+                      + source_line("cw1q5b_node.py", "dh_dict['theta'][i] + joints_readings[i]"), cause)
+        self.assert_picture(parts["q5d"])
+        rc, parts, _ = self.check((B % "cw1q5b_node_mm",))
+        self.assert_table(parts["q5b"], [
+            "lengths in millimetres: the frames' origins are 1000 times the arm's (tf lengths are metres)",
+            "a2 = 0.15 m; the figure's is 0.155 m"
+            + source_line("cw1q5b_node_mm.py", "youbot_dh_parameters = {'a': [0.0, 150.0, 135.0, 0.0, 0.0]")],
+            [(i, "form") for i in range(1, 6)] + [(2, "a")])
+        caption = self.assert_picture(parts["q5b"])
+        self.assertIn("- a2 = 0.15 m; the figure's is 0.155 m: your A2 is 5 mm low", caption)
+        self.assert_frames_sent("cw1q5b_node_mm.py", parts["q5b"])
 
     # --- nodes that die, raise, or start badly -------------------------------------------------
     def test_nodes_that_die_at_import_are_missing_with_their_error(self):

@@ -371,7 +371,7 @@ class GradeCohortTest(unittest.TestCase):
                 self.assertIsNone(proc.poll())
                 time.sleep(0.1)
             deadline = time.monotonic() + 60              # the second one is in its check now
-            while not processes_with(STUB, "--json"):
+            while not processes_with(STUB, "--result-fd"):
                 self.assertLess(time.monotonic(), deadline, "the second student's check did not start")
                 time.sleep(0.1)
             started = time.monotonic()
@@ -391,9 +391,9 @@ class GradeCohortTest(unittest.TestCase):
         self.assertFalse(os.path.exists(os.path.join(out, "500002", "student.json")))
         self.assertEqual([d for d in os.listdir(self.tmpdir) if d.startswith("cw1_cohort_")], [])
         deadline = time.monotonic() + 10                  # the sandbox and its nodes are gone
-        while processes_with(STUB, "--json") and time.monotonic() < deadline:
+        while processes_with(STUB, "--result-fd") and time.monotonic() < deadline:
             time.sleep(0.1)
-        self.assertEqual(processes_with(STUB, "--json"), [])
+        self.assertEqual(processes_with(STUB, "--result-fd"), [])
 
 
 if __name__ == "__main__":

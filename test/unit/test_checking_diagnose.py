@@ -15,12 +15,11 @@ import pytest
 from cw1 import checking as ck
 from cw1.checking.diagnose import (_cost, _nearest, _nearest_5d_modified, _settle_free, _slides, family_5b,
                                     family_5d, modified_of)
+from dh_tables import FIG, edit
 from kdl_ref import PyKDL, kdl_frames, table_frames
 
 PI = math.pi
 REPO_XACRO = pathlib.Path(__file__).resolve().parents[2] / "urdf" / "youbot_arm.urdf.xacro"
-FIG = dict(a=[0, 0.155, 0.135, 0, 0], alpha=[-PI / 2, 0, 0, -PI / 2, 0], d=[0.147, 0, 0, 0, 0.218],
-           theta=[0, -PI / 2, 0, -PI / 2, 0])
 # the 5d table derived by hand from the URDF's joint origins (models.YOUBOT_5D's numbers)
 URDF = dict(a=[0.033, 0.155, 0.135, 0.002, 0], alpha=[-PI / 2, 0, 0, -PI / 2, 0], d=[0.145, 0, 0, 0, 0.185],
             theta=np.radians([170, -155, 146, 167.5, -12.5]).tolist())
@@ -33,15 +32,6 @@ CRAIG_URDF = dict(a=[0, 0.033, 0.155, 0.135, 0.002], alpha=[0, -PI / 2, 0, 0, -P
                   theta=np.radians([170, -155, 146, 167.5, -12.5]).tolist())
 MODIFIED = ("modified (Craig) DH frames; the question asks for standard DH "
             "(A_i = Rz(θi)·Tz(di)·Tx(ai)·Rx(αi))")
-
-
-def edit(table, **changes):
-    """A copy of table with entries changed: edit(FIG, d={0: 0.075})."""
-    out = {k: list(v) for k, v in table.items()}
-    for key, values in changes.items():
-        for i, v in values.items():
-            out[key][i] = v
-    return out
 
 
 @pytest.fixture(scope="module")

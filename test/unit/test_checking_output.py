@@ -58,7 +58,7 @@ def test_options_and_commands():
 
 @pytest.mark.parametrize("argv", [["--frames", "A"], ["--q5b", "--q5d", "--frames", "A{i}"],
                                   ["--frames", "A{i}"], ["--timeout", "0"], ["--run", " "],
-                                  ["--run", "q4= "], ["--bogus"]])
+                                  ["--run", "q4= "], ["--bogus"], ["--result-fd", "1"], ["--result-fd", "987"]])
 def test_bad_options_exit_2(argv, capsys):
     with pytest.raises(SystemExit) as exc:
         cli.parse_args(argv)
@@ -188,6 +188,30 @@ def test_json_schema(tmp_path):
                                              "detail": "9 of 10 cases wrong",
                                              "cause": "asin of an argument past +-1"}
     assert data["processes"] == [{"command": "rosrun a b.py", "exit": None, "first_error": "", "log": None}]
+
+
+def test_result_sent_through_a_descriptor():
+    """--result-fd: the result and the report in one JSON object, as the cohort grader reads it
+    (cw1.cohort.results.parse_channel), and the descriptor closed after."""
+    from cw1.cohort.results import parse_channel
+    from cw1_ros.checker.report import report_lines, result_json, send_result
+    run = a_run(elapsed=2.5)
+    r, w = os.pipe()
+    assert cli.parse_args(["--q4", "--result-fd", str(w)]).result_fd == w
+    report = "\n".join(report_lines(run))
+    send_result(w, run, report)
+    with pytest.raises(OSError):
+        os.fstat(w)
+    data = b""
+    while True:
+        chunk = os.read(r, 65536)
+        if not chunk:
+            break
+        data += chunk
+    os.close(r)
+    raw, text = parse_channel(data)
+    assert raw == json.loads(json.dumps(result_json(run))) and raw["exit_status"] == 1
+    assert text == report and text.startswith("# Coursework 1 check")
 
 
 def test_checker_version_changes_with_the_grading_code(tmp_path):

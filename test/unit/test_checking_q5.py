@@ -388,7 +388,10 @@ def test_5d_other_x_axes_pass(readings, arm):
 def test_5d_frame_5_on_arm_link_5(readings, arm):
     checks, notes = graded_5d(readings, arm, LINK5_5D)
     assert statuses(checks) == [ck.PASS, ck.ADVICE]
-    assert "frame 5 is 0.055 m before arm_link_ee on joint 5's axis, at arm_link_5" in checks[1].summary
+    assert ("frame 5 at arm_link_5 (d5 = 0.130 m); on the joint positions it is at arm_link_ee (d5 = 0.185 m)"
+            in checks[1].summary)
+    assert checks[1].diagnosis == ("frame 5 at arm_link_5 (d5 = 0.130 m); on the joint positions it is at "
+                                   "arm_link_ee (d5 = 0.185 m)")
     assert notes == []                          # level (a) accepts frame 5 anywhere on joint 5's axis
 
 

@@ -268,3 +268,97 @@ def test_content_digest_sees_every_change(tmp_path):
     assert changed != base
     os.rename(d / "a" / "f.py", d / "a" / "g.py")
     assert content_digest([str(d)]) != changed
+
+
+# ---------------------------------------------------------------------------- Moodle's download zip
+
+def _submission_zip():
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w") as zf:
+        zf.writestr("cw1/cw1q4/package.xml", "<package/>")
+        zf.writestr("cw1/cw1q4/src/cw1q4_node.py", "#!/usr/bin/env python3\nprint('q4')\n")
+    return buf.getvalue()
+
+
+#: A cohort as Moodle's "Download all submissions" gives it: {student folder: {path: bytes}}.
+DOWNLOAD = {
+    "Ann Lee_1001_assignsubmission_file": {"cw1.zip": _submission_zip()},                 # Moodle 4.1 on
+    "Seán O'Brien_1002_assignsubmission_file_": {"cw1/cw1q5/package.xml": b"<package/>",  # before 4.1
+                                                  "cw1/cw1q5/src/cw1q5b_node.py": b"print('5b')\n"},
+    "Lab A-Chen Li_1004_assignsubmission_file": {"cw1q4.zip": _submission_zip(), "notes.txt": b"my notes"},
+    "Lab A-Chen Li_1004_assignsubmission_onlinetext": {"onlinetext.html": b"<p>see the zip</p>"},
+}
+
+
+def _download_zip(path, layout, extra=None):
+    """Write DOWNLOAD as Moodle writes it: 'folders' (a folder per submission and plugin) or 'flat'
+    (Download submissions in folders off: every file at the top, <Full name>_<id>_assignsubmission_
+    <plugin>_<file>)."""
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:
+        for folder, files in DOWNLOAD.items():
+            for rel, data in files.items():
+                if layout == "folders":
+                    zf.writestr("%s/%s" % (folder, rel), data)
+                else:
+                    zf.writestr("%s_%s" % (folder.rstrip("_"), rel.replace("/", "_")), data)
+        for name, data in (extra or {}).items():
+            zf.writestr(name, data)
+
+
+def _unzipped(tmp_path, layout):
+    """The cohort folder the same download unzips to."""
+    folder = tmp_path / ("unzipped_" + layout)
+    zpath = tmp_path / ("plain_%s.zip" % layout)
+    _download_zip(str(zpath), layout)
+    with zipfile.ZipFile(str(zpath)) as zf:
+        zf.extractall(str(folder))
+    return str(folder)
+
+
+@pytest.mark.parametrize("layout", ["folders", "flat"])
+def test_a_download_zip_gives_the_students_of_the_folder_it_unzips_to(tmp_path, layout):
+    zpath = tmp_path / "submissions.zip"
+    _download_zip(str(zpath), layout, extra={"__MACOSX/._x": b"x", "index.txt": b"not a submission"})
+    students, skipped = unpack.list_download(str(zpath), str(tmp_path / "staged"))
+    folder_students, folder_skipped = st.list_students(_unzipped(tmp_path, layout))
+    assert [(s.key, s.name, s.moodle, s.intake_error) for s in students] == \
+        [(s.key, s.name, s.moodle, "") for s in folder_students] == \
+        [("1001", "Ann Lee", True, ""), ("1002", "Seán O'Brien", True, ""), ("1004", "Lab A-Chen Li", True, "")]
+    assert skipped == ["index.txt"] and folder_skipped == []
+    for mine, theirs in zip(students, folder_students):
+        assert [os.path.basename(p) for p in mine.sources] == [os.path.basename(p) for p in theirs.sources]
+        a, b = tmp_path / ("a" + mine.key), tmp_path / ("b" + mine.key)
+        assert unpack.stage(mine.sources, str(a), names=mine.file_names()) == \
+            unpack.stage(theirs.sources, str(b), names=theirs.file_names())
+        assert tree(str(a)) == tree(str(b)) and tree(str(a))
+    assert len(students[2].sources) == (2 if layout == "folders" else 3)        # the online text with the files
+
+
+def test_a_download_entry_past_the_limits_is_refused_alone(tmp_path):
+    zpath = tmp_path / "submissions.zip"
+    with zipfile.ZipFile(str(zpath), "w", zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr("Ann Lee_1001_assignsubmission_file/cw1/a.py", "x = 1\n")
+        zf.writestr("Bob Bomb_1002_assignsubmission_file/big.bin", b"\0" * (3 * 1024 * 1024))   # deflates to KBs
+        zf.writestr("Bob Bomb_1002_assignsubmission_onlinetext/onlinetext.html", "<p>hi</p>")
+        zf.writestr("Cy Many_1003_assignsubmission_file_a.py", "a\n")                           # flat, two files
+        zf.writestr("Cy Many_1003_assignsubmission_file_b.py", "b\n")
+        zf.writestr("../escape.txt", "out")
+    limits = unpack.Limits(max_files=1, max_bytes=2 * 1024 * 1024, max_file_bytes=2 * 1024 * 1024)
+    students, _ = unpack.list_download(str(zpath), str(tmp_path / "staged"), limits)
+    why = {s.key: s.intake_error for s in students}
+    assert why["1001"] == ""
+    assert why["1002"] == ("submissions.zip: Bob Bomb_1002_assignsubmission_file/big.bin unpacks to more than 2 MB "
+                           "(a limit of the grader)")
+    assert why["1003"] == "the submission holds more than 1 files and folders (a limit of the grader)"
+    staged = tree(str(tmp_path / "staged"))
+    assert staged["Bob Bomb_1002_assignsubmission_file"] == "/" and \
+        not any(k.startswith("Bob Bomb_1002_assignsubmission_file/") for k in staged)
+    assert staged["Cy Many_1003_assignsubmission_file_a.py"] == b"" == staged["Cy Many_1003_assignsubmission_file_b.py"]
+    assert not os.path.exists(str(tmp_path / "escape.txt")) and "escape.txt" not in staged
+
+
+def test_a_damaged_download_zip_is_named(tmp_path):
+    zpath = tmp_path / "submissions.zip"
+    zpath.write_bytes(b"PK\x03\x04 not really")
+    with pytest.raises(ValueError, match="submissions.zip is not a readable zip archive"):
+        unpack.list_download(str(zpath), str(tmp_path / "staged"))

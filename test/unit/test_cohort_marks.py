@@ -8,7 +8,7 @@ import pytest
 import result_fixtures as F
 from cw1 import checking as ck
 from cw1.checking import feedback
-from cw1.cohort import results, rubric as rb
+from cw1.cohort import results, rubric as rb, summary
 from cw1.cohort.rubric import format_marks, load_rubric, parse_text
 
 GOOD = """
@@ -178,45 +178,52 @@ def test_student_record_round_trip():
 # ------------------------------------------------------------------------------------------
 # Q5 by the DH table, "Rodrigues" by the rubric
 # ------------------------------------------------------------------------------------------
-def default_q5b_marks():
-    """The default rubric's q5b numbers: frames found, the table's groups, level (b)."""
+def default_marks(part="q5b"):
+    """The default rubric's numbers of a Q5 part: frames found, the table's groups, level (b)
+    (0 for 5b: the package's own twist signs earn nothing; 3 for 5d, the joint positions)."""
     r = load_rubric()
-    t = r.tables["q5b"]
-    links = dict(t.links)
-    return r, r.parts["q5b"]["frames found"].marks, t, links, r.parts["q5b"]["5b model (b)"].marks
+    t = r.tables[part]
+    level_b = {"q5b": "5b model (b)", "q5d": "5d joint positions (b)"}[part]
+    model = r.parts[part][level_b].marks if level_b in r.parts[part] else 0.0
+    return r, r.parts[part]["frames found"].marks, t, dict(t.links), model
+
+
+def default_q5b_marks():
+    return default_marks("q5b")
 
 
 def test_default_rubric_marks_q5_by_the_table():
     r, found, t, links, model = default_q5b_marks()
-    assert r.tables["q5d"] == rb.TableMarks("5d DH frames (a)", t.frames, t.joints, t.links)
-    assert t.check == "5b geometry (a)" and found + t.marks + model == 25 == r.part_total("q5b")
+    assert t.check == "5b geometry (a)" and found + t.marks == 25 == r.part_total("q5b") and model == 0
+    assert "5b model (b)" not in r.parts["q5b"]                 # what the coursework does not ask earns nothing
+    assert (t.frames, t.joints, sum(links.values())) == (4, 6, 12)
+    r, found, t, links, model = default_marks("q5d")
+    assert t == rb.TableMarks("5d DH frames (a)", 4, 5, tuple((p, 2.5) for p in feedback.LINK_PARAMS))
+    assert found + t.marks + model == 25 == r.part_total("q5d") and model == 3
+    assert r.parts["q5d"]["5d joint positions (b)"] == rb.CheckMarks(3, 0)     # the template's joint positions
     assert r.rodrigues == "rotation_vector"
 
 
-@pytest.mark.parametrize("name,literal", [
-    ("right", 25), ("backwards", 17), ("backwards_whole", 17), ("one_length", 21.5),
-    ("backwards_two_lengths", 16), ("modified", 12), ("millimetres", 17), ("no_frames", 0)])
-def test_marks_of_the_table_patterns(name, literal):
+@pytest.mark.parametrize("name,literal_5b,literal_5d", [
+    ("right", 25, 25), ("backwards", 19, 17), ("backwards_whole", 19, 17), ("one_length", 24.4, 21.5),
+    ("backwards_two_lengths", 17.8, 16), ("modified", 13, 12), ("millimetres", 19, 17), ("no_frames", 0, 0)])
+def test_marks_of_the_table_patterns(name, literal_5b, literal_5d):
     """Each pattern's marks by hand from the rubric's numbers: a fifth of each group per row."""
-    r, found, t, links, model = default_q5b_marks()
-    fifth = 1 / 5
-    expected = {
-        "right": found + t.marks + model,
-        "backwards": found + t.frames + sum(links.values()),                       # joints 0, (b) advice
-        "backwards_whole": found + t.frames + sum(links.values()),
-        "one_length": found + t.frames + t.joints + sum(links.values()) - fifth * links["d"],
-        "backwards_two_lengths": found + t.frames + sum(links.values()) - fifth * (links["d"] + links["a"]),
-        "modified": found + t.frames + t.joints,                                   # no standard parameters
-        "millimetres": found + t.frames + t.joints + links["alpha"] + links["theta"],
-        "no_frames": 0,
-    }[name]
-    got = r.part_marks("q5b", F.pattern(name))
-    assert got == pytest.approx(expected) and got == pytest.approx(literal)
-    d = F.pattern(name, "q5d")
-    for c in d["checks"]:
-        c["name"] = {"5b geometry (a)": "5d DH frames (a)", "5b model (b)": "5d joint positions (b)"}.get(c["name"],
-                                                                                                       c["name"])
-    assert r.part_marks("q5d", d) == pytest.approx(literal)
+    for part, literal in (("q5b", literal_5b), ("q5d", literal_5d)):
+        r, found, t, links, model = default_marks(part)
+        fifth = 1 / 5
+        expected = {
+            "right": found + t.marks + model,
+            "backwards": found + t.frames + sum(links.values()),                       # joints 0, (b) advice
+            "backwards_whole": found + t.frames + sum(links.values()),
+            "one_length": found + t.frames + t.joints + sum(links.values()) - fifth * links["d"],
+            "backwards_two_lengths": found + t.frames + sum(links.values()) - fifth * (links["d"] + links["a"]),
+            "modified": found + t.frames + t.joints,                                   # no standard parameters
+            "millimetres": found + t.frames + t.joints + links["alpha"] + links["theta"],
+            "no_frames": 0,
+        }[name]
+        got = r.part_marks(part, F.pattern(name, part))
+        assert got == pytest.approx(expected) and got == pytest.approx(literal), part
 
 
 def test_table_marks_edges():
@@ -242,11 +249,10 @@ def test_table_marks_edges():
     expected = found + 4 * (t.frames + t.joints + sum(links.values())) / 5 - t.joints / 5 - links["d"] / 5
     assert r.part_marks("q5b", part) == pytest.approx(expected)
     breakdown = r.part_breakdown("q5b", part)
-    assert [n for n, _, _ in breakdown] == ["frames found", "5b model (b)", "DH table: frames", "DH table: joints",
-                                            "DH table: links"]
-    assert breakdown[3] == ("DH table: joints", pytest.approx(3 * t.joints / 5), t.joints)
+    assert [n for n, _, _ in breakdown] == ["frames found", "DH table: frames", "DH table: joints", "DH table: links"]
+    assert breakdown[2] == ("DH table: joints", pytest.approx(3 * t.joints / 5), t.joints)
     # a missing part earns nothing
-    assert r.part_breakdown("q5b", dict(F.pattern("right"), verdict="missing"))[2][1] == 0
+    assert r.part_breakdown("q5b", dict(F.pattern("right"), verdict="missing"))[1][1] == 0
 
 
 TABLE_RUBRIC = GOOD.replace("q5b: {5b geometry (a): 10, 5b model (b): {marks: 4, advice: 0.5}}",
@@ -341,7 +347,7 @@ def changed(**values):
 
 
 @pytest.mark.parametrize("name,table,kw,expected", [
-    ("right", FIGURE, {}, lambda found, t, ln: found + t.marks + 3),
+    ("right", FIGURE, {}, lambda found, t, ln: found + t.marks),
     ("backwards", FIGURE, {"signs": (-1,) * 5}, lambda found, t, ln: found + t.frames + sum(ln.values())),
     ("one length", changed(d=[0.075, 0, 0, 0, 0.218]), {},
      lambda found, t, ln: found + t.frames + t.joints + sum(ln.values()) - ln["d"] / 5),
@@ -350,7 +356,7 @@ def changed(**values):
     # compared with the modified table of the figure's arm: rows 2-5 are modified links (a form
     # difference each, which takes the row's link marks); row 1 (a0 = alpha0 = 0) reads as both
     # conventions, no difference: its a, alpha, d, theta offset earn a fifth of the links' marks
-    # (the default rubric: 3 + 4 + 5 + 10 / 5 = 14)
+    # (the default rubric: 3 + 4 + 6 + 12 / 5 = 15.4)
     ("modified", CRAIG, {"craig": True}, lambda found, t, ln: found + t.frames + t.joints + (ln["a"] + ln["alpha"] +
                                                                                             ln["d"] + ln["theta"]) / 5),
     ("degrees", FIGURE, {"scale": PI / 180}, lambda found, t, ln: found + t.frames + sum(ln.values())),
@@ -367,3 +373,43 @@ def test_marks_of_tables_read_off_frames(name, table, kw, expected):
             assert c["cause"] or name == "right"
     for cause in feedback.part_causes(part):
         assert block.count(cause.text or cause.checks[0][0]) == 1, cause
+
+
+def _family_table(member):
+    return {p: [getattr(r, p) for r in member] for p in ("a", "alpha", "d", "theta")}
+
+
+@pytest.mark.parametrize("k", range(64))
+def test_every_valid_5b_table_earns_every_mark(k):
+    """Each of the 64 tables of the coursework figure that level (a) accepts (other twist signs
+    with their theta offsets, alpha = pi variants): 25 of 25 by the default rubric, though level (b)
+    (this package's own signs) is advice for all but one of them, and the part names no cause."""
+    r = load_rubric()
+    member = ck.diagnose.family_5b()[k]
+    part = checked_5b(_family_table(member))
+    assert part["verdict"] == "pass"
+    assert r.part_marks("q5b", part) == pytest.approx(25)
+    assert r.counted_advice("q5b", part) == ()
+    record = results.StudentRecord("s", part_states={"q5b": "checked"})
+    assert summary.main_cause(record, results.parse_result(F.result([part])), "q5b", r) == ""
+    level_b = next(c for c in part["checks"] if c["name"] == "5b model (b)")
+    assert level_b["status"] == ("pass" if k == 0 else "advice")
+
+
+def test_5d_frame_5_at_arm_link_5_loses_level_b_and_says_why():
+    """A 5d part that passes level (a) with frame 5 at arm_link_5: level (b)'s 3 marks are lost,
+    and its cause is the part's main cause (the gradebook row, the Feedback comments) and a cause
+    of its block, not advice."""
+    r = load_rubric()
+    words = ("frame 5 at arm_link_5 (d5 = 0.130 m); on the joint positions it is at arm_link_ee "
+             "(d5 = 0.185 m)")
+    part = F.q5_part("q5d", geometry="pass")
+    part["checks"][2].update(status="advice", detail="origins off the joint positions: frame 5 origin; " + words,
+                             cause=words)
+    assert r.part_marks("q5d", part) == 22 and r.counted_advice("q5d", part) == ("5d joint positions (b)",)
+    record = results.StudentRecord("s", part_states={"q5d": "checked"})
+    res = results.parse_result(F.result([part]))
+    assert summary.main_cause(record, res, "q5d", r) == words
+    assert summary.main_cause(record, res, "q5d") == ""                   # without a rubric: advice only
+    block = "\n".join(feedback.part_block("Q5d", part, "pass", counted=r.counted_advice("q5d", part)))
+    assert "- %s — 5d joint positions (b)" % words in block and "Advice (not counted" not in block

@@ -102,11 +102,13 @@ def test_summary_figures(tmp_path):
     assert rates[("q4_zyx", "random")] == (4, 8) and rates[("q4_zyx", "w < 0")] == (6, 8)
     assert rates[("q5b", "frames found")] == (8, 8)
     assert s.check_rates[0][:2] == ("q4_zyx", "field layout")
-    # one cause on different lines is one cause, counted once per student
-    assert s.causes[0] == ("asin of an argument past +-1", 4)
+    # one cause on different lines is one cause, counted once per student, by part
+    assert s.causes[0] == ("Q4 quat2zyx: asin of an argument past +-1", 4)
     assert ("build: cw1q4_srv: genmsg.base.InvalidMsgSpec: x", 1) in s.causes
     assert summary.normalise_cause("NameError: x (cw1q5d_node.py line 42)") == "NameError: x"
     assert summary.normalise_cause("E (node.py:12)") == "E"
+    assert summary.normalise_cause("d1 = 0.075 m; the figure's is 0.147 m \u2014 cw1q5b_node.py line 37: "
+                                   "`'d': [0.075, 0.0, 0.0, 0.0, 0.218]`") == "d1 = 0.075 m; the figure's is 0.147 m"
 
 
 def test_summary_page_says_no_sandbox(tmp_path):
@@ -118,7 +120,7 @@ def test_summary_page_says_no_sandbox(tmp_path):
         text = fh.read()
     assert "--no-sandbox: student code ran with the marker's own privileges" in text
     assert "**Interrupted**: 1 selected students were not graded: 9." in text
-    assert "grades.csv" in text and "| asin of an argument past +-1 | 4 |" in text
+    assert "grades.csv" in text and "| Q4 quat2zyx: asin of an argument past +-1 | 4 |" in text
     assert "Total out of 100: mean 84.89, median 92" in text
 
 
@@ -219,3 +221,60 @@ def test_cache_key_changes_with_each_input():
 
 def test_checker_result_type_is_what_reports_take():
     assert isinstance(parse_result({"schema": 1, "exit_status": 0}), CheckerResult)
+
+
+def test_the_class_counts_each_mistake_on_its_own(tmp_path):
+    """The most common mistakes count every difference of a table by part, row and parameter, a
+    kind every row shares once, and each Q4 cause, once per student: what the lecturer teaches again."""
+    import result_fixtures as F
+    out = str(tmp_path / "out")
+    wrong = {
+        "s1": [F.pattern("backwards_two_lengths"), F.gibbs_part()],      # every joint, d1, a2; tan(θ/2)·u
+        "s2": [F.pattern("one_length"), F.gibbs_part()],                 # d1; tan(θ/2)·u
+        "s3": [F.pattern("one_length", "q5d"), F.q4_part("q4_rodrigues")],
+        "s4": [F.pattern("millimetres"), F.q4_part("q4_rodrigues")],
+        "s5": [F.pattern("right"), F.q4_part("q4_rodrigues")],
+    }
+    for key, parts in wrong.items():
+        states = {p: "checked" for p in RUBRIC.part_keys}
+        student(out, key, parts=parts + [part(p) for p in RUBRIC.part_keys if p not in [x["part"] for x in parts]],
+                states=states)
+    outputs.write_outputs(out, sorted(wrong), RUBRIC, {"sandbox": True})
+    records, results, marks = [], {}, {}
+    for k in sorted(wrong):
+        rec, res, _ = outputs.load_student(out, k)
+        from cw1.cohort.report import part_marks
+        records.append(rec)
+        results[k] = res
+        marks[k] = part_marks(rec, res, RUBRIC)
+    causes = dict(summary.summarise(records, results, marks, RUBRIC).causes)
+    assert causes == {"Q5b: d1 wrong": 2, "Q5b: every joint turned the other way": 1, "Q5b: a2 wrong": 1,
+                      "Q5d: d1 wrong": 1, "Q5b: lengths in millimetres": 1,
+                      "Q4 quat2rodrigues: " + F.GIBBS: 2}
+    assert summary.student_mistakes(records[0], results["s1"], RUBRIC) == [            # in the parts' order
+        "Q4 quat2rodrigues: " + F.GIBBS, "Q5b: every joint turned the other way", "Q5b: d1 wrong", "Q5b: a2 wrong"]
+    with open(os.path.join(out, "summary.md"), encoding="utf-8") as fh:
+        text = fh.read()
+    assert "| Q5b: d1 wrong | 2 |" in text and "| Q5b: every joint turned the other way | 1 |" in text
+    with open(os.path.join(out, "index.html"), encoding="utf-8") as fh:
+        page = fh.read()
+    assert "<td>Q5b: d1 wrong</td>" in page and "<td>Q4 quat2rodrigues: %s</td>" % F.GIBBS in page
+
+
+@pytest.mark.parametrize("words, label", [
+    ("d1 = 0.075 m; the figure's is 0.147 m", "d1 wrong"),
+    ("α4 = 1.571 rad (90 deg); the figure's is -1.571 rad (-90 deg)", "α4 wrong"),
+    ("θ3 offset = 0.3 rad (17.19 deg); the figure's is 0 rad (0 deg) (θ3 = offset + q3)", "θ3 offset wrong"),
+    ("a2 = 0.15 m; the figure's is 0.155 m", "a2 wrong"),          # a modified table's row 3 holds a2
+])
+def test_difference_labels_name_the_parameter_as_the_difference_does(words, label):
+    from cw1.checking.feedback import DHTable, Difference, TableRow
+    param = {"d": "d", "α": "alpha", "θ": "theta", "a": "a"}[words[0]]
+    row = 3 if label == "a2 wrong" else int(words[1])
+    table = DHTable([TableRow(r, "arm_joint_%d" % r, 1) for r in range(1, 6)], [],
+                    [Difference(row, param, 0.0, 1.0, words)])
+    assert summary.difference_labels(table) == [label]
+    # one row of a kind: by its row; every row with frames: once
+    signs = [Difference(r, "sign", -1, 1, "arm_joint_%d turns the other way" % r) for r in (2, 5)]
+    assert summary.difference_labels(DHTable(table.student, [], signs)) == [
+        "joint 2 turned the other way", "joint 5 turned the other way"]

@@ -25,9 +25,9 @@ from cw1.cohort.rubric import load_rubric  # noqa: E402
 
 RUBRIC = load_rubric()
 KEYS = ["1001", "1002", "1003", "1004", "1005", "1007", "alice"]
-#: Totals by hand (see test_cohort_moodle.py): 1001 and 1005 all passed, 1002 90, 1004 78,
+#: Totals by hand (see test_cohort_moodle.py): 1001 and 1005 all passed, 1002 90, 1004 75,
 #: alice 75 (Q5d missing), 1003 (no build) and 1007 (error) 0.
-TOTALS = {"1001": 100, "1002": 90, "1003": 0, "1004": 78, "1005": 100, "1007": 0, "alice": 75}
+TOTALS = {"1001": 100, "1002": 90, "1003": 0, "1004": 75, "1005": 100, "1007": 0, "alice": 75}
 
 
 class Dom(HTMLParser):
@@ -106,7 +106,7 @@ def test_index_holds_every_student_their_marks_and_causes(cohort):
         assert "%s/report.html" % key in dom.links
     assert '<td class="num" data-sort="15">15<div class="cause">asin of an argument past +-1 (cw1q4_node.py line 12)' \
         in text
-    assert 'data-sort="78"><strong>78</strong>' in text
+    assert 'data-sort="75"><strong>75</strong>' in text
     assert "not built: the stack did not build" in text and "missing: no cw1q5d_node.py in cw1q5" in text
     assert "&lt;script&gt;document.title" in text and "<script>document.title" not in text
     for href in ("moodle/grades.csv", "moodle/feedback.zip", "moodle/unmatched.txt", "gradebook.csv", "summary.md"):
@@ -164,19 +164,34 @@ def _stats(out):
     return summary.summarise(records, results, marks, RUBRIC)
 
 
-def test_summary_counts_causes_of_failures_only_and_advice_apart(cohort):
+def test_summary_counts_mistakes_of_failures_and_costly_advice(cohort):
     s = _stats(cohort)
     causes = dict(s.causes)
-    assert "joint 4 offset is -pi/2, not +pi/2" not in causes          # advice
-    assert dict(s.advice) == {"joint 4 offset is -pi/2, not +pi/2": 1}
-    assert causes["asin of an argument past +-1"] == 1
+    # 1004's 5d level (b) advice costs its 3 marks by the rubric: a mistake, not advice
+    assert causes["Q5d: joint 4 offset is -pi/2, not +pi/2"] == 1 and dict(s.advice) == {}
+    assert causes["Q4 quat2zyx: asin of an argument past +-1"] == 1
     assert causes["build: cw1q4_srv: genmsg.base.InvalidMsgSpec: Invalid declaration: std msgs/Float64 x"] == 1
     rates = {(p, n): (a, b) for p, n, a, b in s.check_rates}
     assert rates[("q5d", "5d joint positions (b)")] == (3, 4)
     assert s.check_advice == {("q5d", "5d joint positions (b)"): 1}
     text = read(os.path.join(cohort, "summary.md"))
     assert "| Q5d | 5d joint positions (b) | 3 | 1 | 0 | 4 | 75 % |" in text
-    assert "## The most common advice" in text and "| joint 4 offset is -pi/2, not +pi/2 | 1 |" in text
+    assert "## The most common mistakes" in text and "| Q5d: joint 4 offset is -pi/2, not +pi/2 | 1 |" in text
+    assert "## The most common advice" not in text
+
+
+def test_advice_that_costs_nothing_stays_advice(tmp_path):
+    """5b level (b) (this package's own twist signs) earns nothing by the default rubric: its advice
+    is counted apart, never as a mistake."""
+    from cw1.cohort.results import StudentRecord, parse_result
+    part = {"part": "q5b", "verdict": "pass", "names": ["x"], "checks": [
+        {"name": "frames found", "status": "pass"}, {"name": "5b geometry (a)", "status": "pass"},
+        {"name": "5b model (b)", "status": "advice", "detail": "d", "cause": "at q1 = 0 the arm's plane is at azimuth 90 deg"}]}
+    rec = StudentRecord("s", status="graded", part_states={"q5b": "checked"})
+    res = parse_result({"schema": 1, "exit_status": 0, "parts": [part]})
+    s = summary.summarise([rec], {"s": res}, {"s": {"q5b": 25.0}}, RUBRIC)
+    assert s.causes == [] and s.advice == [("at q1 = 0 the arm's plane is at azimuth 90 deg", 1)]
+    assert summary.student_mistakes(rec, res, RUBRIC) == []
 
 
 def test_main_cause_of_a_part():
@@ -239,10 +254,10 @@ def test_index_in_a_browser(cohort):
     assert got["first"] == KEYS and got["scriptsRun"] == len(fx.PARTS) + 4
     assert got["images"] and all(i["loaded"] for i in got["images"]), got["images"]
     # ascending by total, ties by key; again: descending
-    assert got["byTotal"] == ["1003", "1007", "alice", "1004", "1002", "1001", "1005"]
+    assert got["byTotal"] == ["1003", "1007", "1004", "alice", "1002", "1001", "1005"]    # ties by key
     assert [TOTALS[k] for k in got["byTotal"]] == sorted(TOTALS.values())
     assert got["totalSort"] == "ascending"
-    assert got["byTotalDown"] == ["1005", "1001", "1002", "1004", "alice", "1007", "1003"]
+    assert got["byTotalDown"] == ["1005", "1001", "1002", "alice", "1004", "1007", "1003"]
     assert got["byQ5b"] == ["1003", "1007", "1004", "1001", "1002", "1005", "alice"]     # 0, 0, 6, then 25s
     assert got["byName"] == ["alice", "1001", "1003", "1004", "1005", "1007", "1002"]    # "" first, then A..S
     # every link of the page resolves to a file of OUT

@@ -5,6 +5,7 @@ part is missing, 2 it could not check (no master, nothing found, bad options, a 
 cannot be loaded), with the reason on stderr.  The manual page is docs/checking.md.
 """
 import argparse
+import ctypes
 import os
 import shlex
 import sys
@@ -17,6 +18,7 @@ __all__ = ["Options", "parse_args", "main", "DEFAULT_TIMEOUT", "DEFAULT_WAIT"]
 
 DEFAULT_TIMEOUT = 2.0
 DEFAULT_WAIT = 20.0
+_PR_SET_DUMPABLE = 4
 
 
 @dataclass(frozen=True)
@@ -29,7 +31,8 @@ class Options:
     none by itself, :meth:`automatic_fallbacks`);
     patterns: ((question, frame pattern), ...) from --frames; the service names to look at
     first; base_frame, joint_states; outputs (json, report, junit, logs: paths or None);
-    timeout, wait [s]; seed; urdf (None: the package's xacro); argv: the command line.
+    timeout, wait [s]; seed; urdf (None: the package's xacro); result_fd: the file descriptor
+    the result and the report are sent through at the end (None: none); argv: the command line.
     """
 
     q4: bool = False
@@ -55,6 +58,7 @@ class Options:
     seed: int = 0
     urdf: Optional[str] = None
     verbose: bool = False
+    result_fd: Optional[int] = None
     argv: Tuple[str, ...] = ()
 
     @property
@@ -148,6 +152,9 @@ def _parser():
     p.add_argument("--seed", type=int, default=0, help="seed of the random cases (default 0)")
     p.add_argument("--urdf", metavar="FILE", help="reference URDF/xacro (default: this package's youBot xacro)")
     p.add_argument("--verbose", action="store_true", help="print how long each phase took (stderr)")
+    p.add_argument("--result-fd", type=int, metavar="N",
+                   help="send the result and the report through this open file descriptor at the end (a pipe "
+                        "from the cohort grader; no process the check starts can write it)")
     return p
 
 
@@ -158,6 +165,8 @@ def parse_args(argv=None) -> Options:
     a = p.parse_args(argv)
     if not (a.timeout > 0 and a.wait > 0):
         p.error("--timeout and --wait must be positive")
+    if a.result_fd is not None and (a.result_fd < 3 or not _is_open(a.result_fd)):
+        p.error("--result-fd %d: not an open file descriptor above 2" % a.result_fd)
     runs, launches, fallbacks, names = [], [], [], []
     for kind, specs, out in (("launch", a.launch, launches), ("run", a.run, runs), ("run", a.fallback, fallbacks)):
         for spec in specs:
@@ -189,14 +198,36 @@ def parse_args(argv=None) -> Options:
                    rodrigues_service=a.rodrigues_service, rotmat_service=a.rotmat_service,
                    base_frame=a.base_frame.lstrip("/"), joint_states=a.joint_states, json=a.json, report=a.report,
                    junit=a.junit, logs=a.logs, timeout=a.timeout, wait=a.wait, seed=a.seed,
-                   urdf=os.path.abspath(a.urdf) if a.urdf else None, verbose=a.verbose, argv=tuple(argv))
+                   urdf=os.path.abspath(a.urdf) if a.urdf else None, verbose=a.verbose, result_fd=a.result_fd,
+                   argv=tuple(argv))
+
+
+def _is_open(fd: int) -> bool:
+    try:
+        os.fstat(fd)
+    except OSError:
+        return False
+    return True
+
+
+def protect_result_fd(fd: int):
+    """Keep the result's file descriptor to this process: not inherited by anything it starts
+    (the submission's nodes), and this process not dumpable (prctl PR_SET_DUMPABLE 0), so that
+    processes of the same user can neither open it through /proc/<pid>/fd nor ptrace this one
+    to write it.  Done before anything of the submission starts."""
+    os.set_inheritable(fd, False)
+    libc = ctypes.CDLL(None, use_errno=True)
+    if libc.prctl(_PR_SET_DUMPABLE, 0, 0, 0, 0) != 0:
+        raise OSError(ctypes.get_errno(), "prctl(PR_SET_DUMPABLE, 0) failed")
 
 
 def main(argv=None) -> int:
     """The check_submission.py program; returns the exit status."""
     from .session import run_check
-    from .report import format_table, write_json, write_junit, write_report
+    from .report import format_table, report_lines, send_result, write_json, write_junit, write_report
     options = parse_args(argv)
+    if options.result_fd is not None:
+        protect_result_fd(options.result_fd)
     run = run_check(options)
     print(format_table(run), flush=True)
     for e in run.errors:
@@ -204,7 +235,11 @@ def main(argv=None) -> int:
     if options.verbose:
         sys.stderr.write("check_submission: %s; %.2f s in all\n" % (
             ", ".join("%s %.2f s" % t for t in run.timings), run.elapsed))
+    report = None
     for path, write in ((options.junit, write_junit), (options.report, write_report), (options.json, write_json)):
         if path:
-            write(path, run)
+            written = write(path, run)
+            report = written if write is write_report else report
+    if options.result_fd is not None:
+        send_result(options.result_fd, run, "\n".join(report_lines(run)) if report is None else report)
     return run.exit_status

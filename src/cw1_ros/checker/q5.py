@@ -64,6 +64,7 @@ class FrameSet:
         self.msgs = []              # /tf messages that carried one reading's frames
         self.silent = 0
         self.table = None           # the identified DH table for --json (cw1.checking.frames_diagnosis)
+        self.arm_frames = None      # its frames at home and the worst reading (cw1.checking.arm_frames)
 
     @property
     def key(self):

@@ -5,16 +5,18 @@ processes with their first errors, the errors that stopped the check).  The JSON
 documented in docs/checking.md ("Machine-readable result").
 """
 import json
+import os
 import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from typing import Dict, List
 
 from cw1 import checking as ck
-from cw1.checking import feedback
+from cw1.checking import arm_picture, feedback
 
 __all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_CANNOT", "SCHEMA", "CheckRun", "ProcessInfo", "format_table",
-           "write_junit", "write_report", "report_lines", "write_json"]
+           "write_junit", "write_report", "report_lines", "write_json", "wants_picture", "write_pictures",
+           "picture_lines", "result_json", "send_result"]
 
 EXIT_OK, EXIT_FAILED, EXIT_CANNOT = 0, 1, 2
 SCHEMA = 1
@@ -148,8 +150,57 @@ def _failing_cases(c: ck.Check) -> List[str]:
     return out
 
 
-def report_lines(run: CheckRun) -> List[str]:
-    """The Markdown report (:func:`write_report`) as lines."""
+#: The checks whose verdict a part's picture is drawn for: level (a) failed, or (5d) the frames
+#: off the joint positions (level (b), advice).
+PICTURE_CHECKS = {"q5b": ("5b geometry (a)", ()), "q5d": ("5d DH frames (a)", ("5d joint positions (b)",))}
+
+
+def wants_picture(part) -> bool:
+    """Whether a part (a PartResult) gets a picture beside the report: a Q5 part with frames
+    whose level (a) check failed, or whose 5d "5d joint positions (b)" is advice."""
+    level_a, level_b = PICTURE_CHECKS.get(part.key, ("", ()))
+    if not level_a or part.frames is None:
+        return False
+    return any((c.name == level_a and c.status == ck.FAIL) or (c.name in level_b and c.status == ck.ADVICE)
+               for c in part.checks)
+
+
+def write_pictures(report_path: str, run: CheckRun) -> Dict[str, tuple]:
+    """Draw the picture of each part that wants one (:func:`wants_picture`) beside the report,
+    ``<report stem>_<part>.png`` (cw1.checking.arm_picture); {part key: (file name, caption
+    lines)}.  A picture that cannot be drawn is left out (the report is written all the same)."""
+    stem = os.path.splitext(report_path)[0]
+    out = {}
+    for p in run.parts:
+        if not wants_picture(p):
+            continue
+        level_a = PICTURE_CHECKS[p.key][0]
+        failed = any(c.name == level_a and c.status == ck.FAIL for c in p.checks)
+        text = [] if failed else [c.diagnosis or c.summary for c in p.checks
+                                  if c.name in PICTURE_CHECKS[p.key][1] and c.status == ck.ADVICE]
+        path = "%s_%s.png" % (stem, p.key)
+        try:
+            lines = arm_picture.part_picture(p, path, text)
+        except Exception:       # matplotlib missing or failing: the report goes without the picture
+            continue
+        if lines:
+            out[p.key] = (os.path.basename(path), lines)
+    return out
+
+
+def picture_lines(label: str, picture) -> List[str]:
+    """The Markdown lines of a part's picture (an entry of :func:`write_pictures`, or None: [])."""
+    if not picture:
+        return []
+    name, lines = picture
+    return (["![%s: your frames beside the reference's, at home and at the worst reading](%s)" % (label, name), "",
+             "What the picture ([%s](%s)) shows:" % (name, name), ""] + ["- %s" % ln for ln in lines] + [""])
+
+
+def report_lines(run: CheckRun, pictures=None) -> List[str]:
+    """The Markdown report (:func:`write_report`) as lines; pictures: {part key: (file name,
+    caption lines)} of :func:`write_pictures`, linked from their parts' blocks."""
+    pictures = pictures or {}
     out = ["# Coursework 1 check", ""]
     if run.command:
         out += ["Command: `%s`" % run.command, ""]
@@ -163,6 +214,7 @@ def report_lines(run: CheckRun) -> List[str]:
         out.append("")
     for p in run.parts:
         out += feedback.part_block(p.label, p, p.verdict)
+        out += picture_lines(p.label, pictures.get(p.key))
     out += ["## Details", "", "### Every check", "", "| part | check | status | detail |", "|---|---|---|---|"]
     for c in run.checks:
         out.append("| %s | %s | %s | %s |" % (_md(c.part), _md(c.name), c.status, _md(c.summary)))
@@ -192,18 +244,44 @@ def write_report(path: str, run: CheckRun):
     each part, then per part its causes, each once with the checks and cases it explains, and
     (Q5) the DH table read off the frames beside the reference (:mod:`cw1.checking.feedback`).
     Below, in "Details": the table of every check, the failing cases, the processes, the
-    tolerances."""
+    tolerances.  A Q5 part whose level (a) failed (or 5d's frames are off the joint positions)
+    gets its picture beside the report (:func:`write_pictures`), linked from its block.
+    Returns the text written."""
+    pictures = write_pictures(path, run)
+    text = "\n".join(report_lines(run, pictures))
     with open(path, "w", encoding="utf-8") as fh:
-        fh.write("\n".join(report_lines(run)))
+        fh.write(text)
+    return text
 
 
-def write_json(path: str, run: CheckRun):
-    """The machine-readable result (schema :data:`SCHEMA`, docs/checking.md)."""
-    data = {"schema": SCHEMA, "checker_version": run.version, "command": run.command,
+def result_json(run: CheckRun) -> Dict:
+    """The machine-readable result (schema :data:`SCHEMA`, docs/checking.md) as a JSON object."""
+    return {"schema": SCHEMA, "checker_version": run.version, "command": run.command,
             "exit_status": run.exit_status, "elapsed_s": round(run.elapsed, 3),
             "parts": [p.to_json() for p in run.parts],
             "processes": [p.to_json() for p in run.processes],
             "errors": list(run.errors)}
+
+
+def write_json(path: str, run: CheckRun):
+    """The machine-readable result (:func:`result_json`) in a file."""
     with open(path, "w", encoding="utf-8") as fh:
-        json.dump(data, fh, indent=1, allow_nan=False)
+        json.dump(result_json(run), fh, indent=1, allow_nan=False)
         fh.write("\n")
+
+
+def send_result(fd: int, run: CheckRun, report: str):
+    """Send the result and the Markdown report through the file descriptor ``fd`` (--result-fd,
+    a pipe from the cohort grader), then close it: one JSON object, UTF-8, ``{"schema": 1,
+    "result": <the --json result>, "report": <the report's text>}``.  A reader that has gone
+    (a closed pipe) costs nothing but the result."""
+    data = json.dumps({"schema": SCHEMA, "result": result_json(run), "report": report},
+                      allow_nan=False).encode("utf-8")
+    try:
+        view = memoryview(data)
+        while view:
+            view = view[os.write(fd, view):]
+    except BrokenPipeError:
+        pass
+    finally:
+        os.close(fd)

@@ -20,7 +20,7 @@ from urllib.parse import urlparse
 import numpy as np
 
 from cw1 import checking as ck
-from cw1.checking import logs
+from cw1.checking import arm_frames, logs, source_lines
 from cw1.cohort import stack
 from cw1.models import JOINT_NAMES, YOUBOT_5D
 
@@ -338,7 +338,7 @@ class Session:
         live = robust.Liveness(lambda fs: self.node_alive(fs.publisher), lambda fs: self.node_error(fs.publisher))
         for fs in self.sets:
             self.results[fs.key] = ck.PartResult(fs.key, fs.key in self.expected, list(fs.frames),
-                                                 self._kinematics(fs, arm), table=fs.table)
+                                                 self._kinematics(fs, arm), table=fs.table, frames=fs.arm_frames)
         by_name = robust.joints_by_name(self.q5, self.sets, self.opts.seed, live)
         good = next((q for _, q, F in self.sets[0].obs if F is not None), readings[0][1])
         unusable = robust.unusable_joint_states(self.q5, self.sets, good, live,
@@ -370,8 +370,12 @@ class Session:
             graded = ck.grade_5b(label, fs.obs, home=home)
         else:
             graded = ck.grade_5d(label, arm, fs.obs, home=home)
-        notes, fs.table = ck.frames_diagnosis(fs.question, fs.obs, arm, home=home,
-                                              failed=graded[0].status != ck.PASS)
+        failed = graded[0].status != ck.PASS
+        notes, fs.table = ck.frames_diagnosis(fs.question, fs.obs, arm, home=home, failed=failed)
+        if failed and fs.table is not None:
+            fs.table = self._source_lines(fs, fs.table)
+            notes = list(fs.table["causes"])
+        fs.arm_frames = arm_frames.frames_json(fs.question, fs.obs, fs.home, fs.table, arm, failed)
         for c in graded:
             if c.status != ck.PASS and notes:
                 c.diagnosis = "; ".join(notes)
@@ -382,6 +386,30 @@ class Session:
                                    diagnosis=self.node_error(fs.publisher) or "the node sent no frames for "
                                    "these readings within %g s of each" % self.opts.timeout))
         return checks + graded[1:]
+
+    def node_file(self, fs: FrameSet) -> Optional[str]:
+        """The program file of a frame set's node, when a ``rosrun PKG NODE`` command started it
+        (a --run or a fallback): NODE among the programs of PKG's folder (:attr:`find_package`,
+        :func:`cw1.cohort.stack.programs`), else None."""
+        cmd = self.command_of(fs.publisher)
+        if cmd is None or cmd.kind != "run" or len(cmd.argv) < 3 or cmd.argv[0] != "rosrun":
+            return None
+        folder = self.find_package(cmd.argv[1])
+        if not folder:
+            return None
+        for name, kind, path in stack.programs(folder):
+            if name == cmd.argv[2] and kind == "python":
+                return os.path.join(folder, path)
+        return None
+
+    def _source_lines(self, fs: FrameSet, table):
+        """The table with the source line of each difference its node's files hold
+        (:func:`cw1.checking.source_lines.point_table`); the table as it is when there is no file
+        or its files cannot be read."""
+        try:
+            return source_lines.point_table(self.node_file(fs), table)
+        except Exception:       # a student's file the parser chokes on (RecursionError, MemoryError)
+            return table
 
     def _process_row(self, fs):
         label = fs.label()

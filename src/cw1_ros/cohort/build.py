@@ -33,7 +33,9 @@ _SCRIPT = ('if [ -n "$1" ]; then source "$1/devel/setup.bash"; fi; cd "$2" && '
 
 @dataclass
 class BuildStep:
-    """One catkin_make: which packages, whether it built, how long, its first error, its log."""
+    """One catkin_make: which packages, whether it built, how long, its first error, its log;
+    limit: the capacity limit its sandbox reached ("" none: :attr:`.sandbox.RunResult.limit`);
+    peak: the most it had at once (:attr:`.sandbox.RunResult.peak`)."""
 
     label: str
     packages: Tuple[str, ...]
@@ -42,15 +44,21 @@ class BuildStep:
     first_error: str = ""
     log: str = ""
     timed_out: bool = False
+    limit: str = ""
+    peak: Dict[str, Optional[int]] = field(default_factory=dict)
 
     def to_json(self) -> dict:
-        return {"packages": list(self.packages), "ok": self.ok, "seconds": round(self.seconds, 3),
-                "first_error": self.first_error}
+        out = {"packages": list(self.packages), "ok": self.ok, "seconds": round(self.seconds, 3),
+               "first_error": self.first_error, "peak": self.peak}
+        if self.limit:
+            out["limit"] = self.limit
+        return out
 
 
 @dataclass
 class BuildOutcome:
-    """The builds of one submission: the stack, the parts alone, the workspace to source."""
+    """The builds of one submission: the stack, the parts alone, the workspace to source; limit:
+    the capacity limit a build reached (the builds stop there)."""
 
     stack: Optional[BuildStep] = None
     alone: List[BuildStep] = field(default_factory=list)
@@ -58,6 +66,7 @@ class BuildOutcome:
     built_labels: Tuple[str, ...] = ()
     timed_out: bool = False
     interrupted: bool = False
+    limit: str = ""
 
     @property
     def seconds(self) -> float:
@@ -85,8 +94,9 @@ def _one(runner: Runner, root: str, ws: str, underlay: str, step: BuildStep, env
                         root, env, step.log, deadline - time.monotonic(), stop)
     step.seconds = result.seconds
     step.timed_out = result.timed_out
+    step.limit, step.peak = result.limit, result.peak
     step.ok = result.returncode == 0
-    if not step.ok and not result.timed_out and not result.interrupted:
+    if not step.ok and not result.timed_out and not result.interrupted and not result.limit:
         step.first_error = _first_error(step.log, ws)
     return step
 
@@ -106,9 +116,9 @@ def build_submission(runner: Runner, root: str, packages: Sequence[str], groups:
         out.devel_ws = stack_ws
         out.built_labels = tuple(label for label, _ in groups)
         return out
-    if out.stack.timed_out or (stop is not None and stop.is_set()):
-        out.timed_out = out.stack.timed_out
-        out.interrupted = not out.timed_out
+    if out.stack.timed_out or out.stack.limit or (stop is not None and stop.is_set()):
+        out.timed_out, out.limit = out.stack.timed_out, out.stack.limit
+        out.interrupted = not (out.timed_out or out.limit)
         return out
     underlay = ""
     built = []
@@ -125,9 +135,9 @@ def build_submission(runner: Runner, root: str, packages: Sequence[str], groups:
         runner.prepare(ws)
         step = _one(runner, root, ws, underlay, BuildStep(label, present), env, logs, deadline, stop, jobs)
         out.alone.append(step)
-        if step.timed_out or (stop is not None and stop.is_set()):
-            out.timed_out = step.timed_out
-            out.interrupted = not step.timed_out
+        if step.timed_out or step.limit or (stop is not None and stop.is_set()):
+            out.timed_out, out.limit = step.timed_out, step.limit
+            out.interrupted = not (step.timed_out or step.limit)
             break
         if step.ok:
             underlay = ws

@@ -19,13 +19,15 @@ from typing import List, Optional
 from cw1.cohort import outputs, shard, similarity_report, sources as sourcelib, students as studentlib
 from cw1.cohort.cache import file_digest
 from cw1.cohort.report import part_marks
+from cw1.cohort.limits import Capacity, parse_size
 from cw1.cohort.results import read_result
 from cw1.cohort.rubric import format_marks, load_rubric, parse_text
-from cw1.cohort.unpack import Limits as IntakeLimits
+from cw1.cohort.unpack import Limits as IntakeLimits, list_download
 
 from ..pypi import has_module, missing_hint, rerun_in_venv
 from .grade import Settings
 from .pool import Progress, grade_all
+from .capacity import open_cgroups
 from .sandbox import Runner, SandboxUnavailable
 
 __all__ = ["main", "parse_args"]
@@ -55,13 +57,15 @@ def default_checker() -> str:
 def parse_args(argv=None):
     p = argparse.ArgumentParser(
         prog="grade_cohort.py",
-        description="Grade every submission of a cohort folder (as Moodle exports it), each built and checked "
+        description="Grade every submission of a cohort folder or Moodle download zip, each built and checked "
                     "in a sandbox of its own, in parallel: OUT/gradebook.csv, OUT/<student>/report.md, "
                     "OUT/summary.md and summary.png. --student PATH grades one folder or archive the same way "
                     "(what a student runs before submitting); --merge combines the OUT folders of shards.",
         epilog="Exit status: 0 done (--student: every part passed), 1 --student: some part did not pass, "
                "2 could not grade, 130 interrupted. See docs/checking.md.")
-    p.add_argument("cohort", nargs="?", metavar="DIR", help="the cohort folder: one entry per student")
+    p.add_argument("cohort", nargs="?", metavar="DIR",
+                   help="the cohort: a folder with one entry per student, or Moodle's \"Download all submissions\" "
+                        "zip itself (in folders or flat)")
     p.add_argument("--student", metavar="PATH", help="grade one submission (a folder or an archive)")
     p.add_argument("--merge", nargs="+", metavar="OUT_K", help="merge these output folders of shards into --out")
     p.add_argument("--out", required=True, metavar="OUT", help="the output folder (made if needed)")
@@ -70,13 +74,21 @@ def parse_args(argv=None):
     p.add_argument("--rubric", metavar="FILE", help="the rubric YAML (default: the package's own, cw1/cohort/rubric.yaml)")
     p.add_argument("--timeout", type=float, default=300.0, metavar="S",
                    help="wall-time limit of one student's build and check, seconds (default %(default)g)")
+    p.add_argument("--max-processes", type=int, default=Capacity.processes, metavar="N",
+                   help="processes and threads one student's sandbox may have at once (default %(default)s)")
+    p.add_argument("--max-memory", default="4G", metavar="SIZE",
+                   help="memory of everything in one student's sandbox together, swap included where the kernel "
+                        "counts it (like 4G, 1.5G, 512M; default %(default)s)")
+    p.add_argument("--max-disk", default="1G", metavar="SIZE",
+                   help="what one student's work folder (their HOME and temporary folders in it) may hold "
+                        "(default %(default)s)")
     p.add_argument("--shard", metavar="K/N", help="grade only the K-th of N shards of the cohort (by student key)")
     p.add_argument("--regrade", action="store_true", help="grade every student again, changed or not")
     p.add_argument("--no-sandbox", action="store_true",
                    help="run student code without the sandbox, with your own privileges, network and files")
     p.add_argument("--checker", metavar="PROGRAM",
                    help="for tests and benchmarks: the checker program (a Python file with check_submission.py's "
-                        "options; default the package's own check_submission.py)")
+                        "options, --result-fd among them; default the package's own check_submission.py)")
     p.add_argument("--keep-work", action="store_true", help="keep each student's work folder (for debugging)")
     p.add_argument("--worksheet", metavar="FILE",
                    help="Moodle's grading worksheet (\"Download grading worksheet\"): OUT/moodle/grades.csv is it "
@@ -91,10 +103,16 @@ def parse_args(argv=None):
     modes = [m for m in (args.cohort, args.student, args.merge) if m]
     if len(modes) != 1:
         p.error("give exactly one of DIR, --student PATH and --merge OUT1 OUT2 ...")
+    if args.cohort and os.path.isfile(args.cohort) and not args.cohort.lower().endswith(".zip"):
+        p.error("%s is a file, not a folder or a zip: give the cohort folder or Moodle's download zip" % args.cohort)
     if args.jobs < 1:
         p.error("-j must be at least 1")
     if not args.timeout > 0:
         p.error("--timeout must be positive")
+    try:
+        args.capacity = Capacity(args.max_processes, parse_size(args.max_memory), parse_size(args.max_disk))
+    except ValueError as exc:
+        p.error("--max-processes, --max-memory, --max-disk: %s" % exc)
     if args.worksheet and not os.path.isfile(args.worksheet):
         p.error("--worksheet %s: no such file" % args.worksheet)
     if args.similarity and args.student:
@@ -183,9 +201,11 @@ def _moodle_lines(out: str) -> List[str]:
         " (into %s)" % facts["worksheet"] if facts.get("worksheet") else " (a worksheet made from the cohort)",
         os.path.join(folder, "feedback.zip"), facts.get("feedback_files", 0))]
     for key, what in (("rows_without_submission", "worksheet rows without a submission (left blank)"),
-                      ("submissions_without_row", "submissions without a worksheet row"),
+                      ("submissions_without_row", "submissions without a worksheet row (no grade in grades.csv; "
+                                                  "their feedback file is in feedback.zip: enter their grades in Moodle)"),
                       ("not_graded", "not graded to the end (status error or timeout: left blank for you)"),
-                      ("no_participant", "submissions without a Moodle participant id")):
+                      ("no_participant", "submissions without a Moodle participant id"),
+                      ("locked", "rows whose grade Moodle will not take (Grade can be changed: No)")):
         if facts.get(key):
             lines.append("grade_cohort: %d %s: %s" % (len(facts[key]), what, ", ".join(facts[key])))
     if len(lines) > 1:
@@ -230,15 +250,19 @@ def main(argv=None) -> int:
             from cw1.cohort.moodle import read_worksheet
             read_worksheet(args.worksheet)              # a bad worksheet stops the run before any grading
         rubric = load_rubric(args.rubric)
+        download = args.cohort if args.cohort and os.path.isfile(args.cohort) else ""
         if args.student:
             selected = [studentlib.student_from_path(args.student)]
             skipped_entries = []
-            hide = [args.student]
+        elif download:
+            selected, skipped_entries = [], []              # unpacked into the work folder, below
         else:
             selected, skipped_entries = studentlib.list_students(args.cohort)
-            hide = [args.cohort]
             if args.shard_kn:
                 selected = shard.select(selected, *args.shard_kn)
+        # what the sandbox hides: the cohort's folder (a file's folder: a mount goes on a folder)
+        given = os.path.abspath(args.student or args.cohort)
+        hide = [given if os.path.isdir(given) else os.path.dirname(given)]
         template = _template(args, rubric.packages)
     except ValueError as exc:
         print("grade_cohort: %s" % exc, file=sys.stderr)
@@ -260,11 +284,21 @@ def main(argv=None) -> int:
     except OSError as exc:
         print("grade_cohort: cannot make %s: %s" % (out, exc.strerror), file=sys.stderr)
         return EXIT_CANNOT
-    runner = Runner(sandbox=not args.no_sandbox, hide=hide + [out], need=_needed_paths(checker))
+    cgroups, no_cgroup = open_cgroups(args.capacity)
+    runner = Runner(sandbox=not args.no_sandbox, hide=hide + [out], need=_needed_paths(checker),
+                    capacity=args.capacity, cgroups=cgroups)
     work = tempfile.mkdtemp(prefix="cw1_cohort_", dir=runner.work_parent())
     os.chmod(work, 0o711)
     runner.hide(work)
     try:
+        if download:
+            try:
+                selected, skipped_entries = list_download(download, os.path.join(work, "download"), IntakeLimits())
+            except ValueError as exc:
+                print("grade_cohort: %s" % exc, file=sys.stderr)
+                return EXIT_CANNOT
+            if args.shard_kn:
+                selected = shard.select(selected, *args.shard_kn)
         try:
             runner.probe()
         except SandboxUnavailable as exc:
@@ -273,6 +307,9 @@ def main(argv=None) -> int:
         if args.no_sandbox:
             print("grade_cohort: --no-sandbox: student code runs with your own privileges, network and files",
                   file=sys.stderr)
+        if cgroups is None:
+            print("grade_cohort: no cgroup for the sandboxes (%s): each sandbox's processes and memory are bounded "
+                  "per process only (prlimit); its work folder's size is watched" % no_cgroup, file=sys.stderr)
         jobs = min(args.jobs, max(1, len(selected)))
         settings = Settings(out=out, rubric=rubric, timeout=args.timeout, checker=checker, checker_version=version,
                             work=work, env=dict(os.environ), regrade=args.regrade,
@@ -286,7 +323,9 @@ def main(argv=None) -> int:
                    "shard": args.shard or "", "interrupted": interrupted,
                    "not_graded": sorted(s.key for s in selected if s.key not in done),
                    "skipped_entries": skipped_entries, "checker_version": version, "jobs": jobs,
-                   "started": started_at, "seconds": round(time.monotonic() - started, 1)}
+                   "started": started_at, "seconds": round(time.monotonic() - started, 1),
+                   "capacity": dict(args.capacity.to_json(), cgroup=cgroups.description if cgroups else "",
+                                    no_cgroup=no_cgroup)}
             if args.similarity and not interrupted:
                 sourcelib.keep_all(out, [s for s in selected if s.key in done], rubric.packages, IntakeLimits())
                 _similarity(args, out, {k: os.path.join(out, k) for k in keys}, template)
@@ -300,6 +339,8 @@ def main(argv=None) -> int:
     finally:
         if not args.keep_work:
             shutil.rmtree(work, ignore_errors=True)
+        if cgroups is not None:
+            cgroups.close()
     graded = sum(1 for o, _ in done.values() if o == "graded")
     print("grade_cohort: %d students (%d graded, %d unchanged) in %s s%s: %s, %s" % (
         len(done), graded, len(done) - graded, format_marks(time.monotonic() - started),

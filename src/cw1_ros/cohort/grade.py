@@ -21,20 +21,26 @@ from typing import Dict, List, Optional, Tuple
 
 from cw1.cohort import cache, normalise, stack, unpack
 from cw1.cohort.outputs import write_json
-from cw1.cohort.results import StudentRecord, decide_status, read_json, parse_result
+from cw1.cohort.results import StudentRecord, decide_status, read_json, parse_channel, parse_result
+from cw1.checking import feedback
 from cw1.cohort.rubric import Rubric
 from cw1.cohort.students import Student
+from cw1.cohort.summary import NOT_FOUND, named_cause
 
 from .build import build_submission, lang_disable
-from .sandbox import Runner, clean_env
+from .sandbox import ResultChannel, Runner, clean_env
 
 __all__ = ["Settings", "grade_student", "error_record", "checker_command", "tail_copy", "LOG_TAIL"]
 
 #: How much of each log is kept in OUT/<student>/logs (its end), and how many checker logs.
 LOG_TAIL = 64 * 1024
 MAX_LOGS = 20
-_CHECK_SCRIPT = ('source "$1/devel/setup.bash" || exit 2; export ROS_MASTER_URI="$2" ROS_IP=127.0.0.1; '
-                 'unset ROS_HOSTNAME ROS_IPV6 ROS_NAMESPACE; shift 2; exec /usr/bin/python3 "$@"')
+#: The check's first process: the student's devel/setup.bash sourced with the result channel's
+#: descriptor ($3) closed for it (what its environment hooks start cannot hold it: a numeric
+#: redirection of a builtin lasts as long as the builtin), then the checker, which gets it.
+_CHECK_SCRIPT = ('case "$3" in ""|*[!0-9]*) exit 2;; esac; eval \'source "$1/devel/setup.bash" \'"$3"\'>&-\' || exit 2; '
+                 'export ROS_MASTER_URI="$2" ROS_IP=127.0.0.1; unset ROS_HOSTNAME ROS_IPV6 ROS_NAMESPACE; shift 3; '
+                 'exec /usr/bin/python3 "$@"')
 
 
 @dataclass
@@ -60,9 +66,12 @@ class Settings:
     intake_limits: unpack.Limits = field(default_factory=unpack.Limits)
     keep_work: bool = False
 
-    def cache_settings(self, sandbox: bool) -> Dict[str, object]:
-        return {"timeout": self.timeout, "sandbox": sandbox, "limits": [self.intake_limits.max_files,
-                                                                        self.intake_limits.max_bytes]}
+    def cache_settings(self, sandbox: bool, runner: Optional[Runner] = None) -> Dict[str, object]:
+        out = {"timeout": self.timeout, "sandbox": sandbox, "limits": [self.intake_limits.max_files,
+                                                                       self.intake_limits.max_bytes]}
+        if runner is not None:              # the capacity of each sandbox, and whether a cgroup holds it
+            out["capacity"] = dict(runner.capacity.to_json(), cgroup=runner.cgroups is not None)
+        return out
 
 
 def _free_port() -> int:
@@ -88,9 +97,12 @@ def tail_copy(src: str, dst: str, limit: int = LOG_TAIL):
 
 
 def checker_command(checker: str, parts: List[Tuple[str, str]], rotmat: bool, out_dir: str,
-                    fallbacks: List[Tuple[str, str]] = ()) -> List[str]:
+                    fallbacks: List[Tuple[str, str]] = (), *, result_fd: int) -> List[str]:
     """The checker's arguments: the parts' flags, a --run "PART=CMD" per part, a --fallback
-    "PART=CMD" per other program to try (in order), the outputs."""
+    "PART=CMD" per other program to try (in order), the outputs: the result and the report
+    through the file descriptor ``result_fd`` (the only ones the grader reads), the report and
+    the logs also in out_dir (the logs, and any picture beside the report, are kept for the
+    student)."""
     args = [checker]
     for part, _ in parts:
         args.append("--" + part)
@@ -100,7 +112,7 @@ def checker_command(checker: str, parts: List[Tuple[str, str]], rotmat: bool, ou
         args += ["--run", "%s=%s" % (part, command)]
     for part, command in fallbacks:
         args += ["--fallback", "%s=%s" % (part, command)]
-    args += ["--json", os.path.join(out_dir, "result.json"), "--report", os.path.join(out_dir, "report.md"),
+    args += ["--result-fd", str(result_fd), "--report", os.path.join(out_dir, "report.md"),
              "--logs", os.path.join(out_dir, "logs")]
     return args
 
@@ -127,13 +139,6 @@ def _groups(rubric: Rubric) -> List[Tuple[str, Tuple[str, ...], List[str]]]:
         else:
             out.append(("_".join(n.build), n.build, [n.part]))
     return out
-
-
-def _process_cause(entry: Optional[dict]) -> str:
-    for c in (entry or {}).get("checks") or ():
-        if c.get("name") == "process" and (c.get("cause") or c.get("detail")):
-            return str(c.get("cause") or c.get("detail"))
-    return ""
 
 
 def _inside(path: str, root: str) -> bool:
@@ -175,6 +180,7 @@ class _Grading:
         self.states = {p: "not checked" for p in self.rubric.part_keys}
         self.why_parts: Dict[str, str] = {}
         self.intake_error = self.timed_out = self.check_failed = False
+        self.limit = ""                 # the capacity limit the sandbox reached ("processes", ...), "" none
         self.built_any: Optional[bool] = None
         self.kept: Dict[str, stack.Package] = {}
         self.runs: List[Tuple[str, str]] = []
@@ -186,6 +192,10 @@ class _Grading:
     def take_in(self):
         record = self.record
         found = []
+        if self.student.intake_error:             # refused when the cohort's download was read
+            self.intake_error = True
+            record.why = "the submission could not be taken in: %s" % self.student.intake_error
+            return
         try:
             record.advice += unpack.stage(self.student.sources, self.intake, self.settings.intake_limits,
                                           self.student.file_names())
@@ -244,6 +254,7 @@ class _Grading:
                              "alone": {", ".join(s.packages): s.to_json() for s in outcome.alone}}
         self.build_logs = [s.log for s in ([outcome.stack] if outcome.stack else []) + outcome.alone]
         self.timed_out = outcome.timed_out
+        self.limit = outcome.limit
         self.built_any = bool(outcome.built_labels)
         self.devel_ws = outcome.devel_ws
         built_parts = [p for label, _, parts in groups if label in outcome.built_labels for p in parts]
@@ -253,16 +264,18 @@ class _Grading:
             spec = self.rubric.node(part)
             item = next((s for s in outcome.alone if spec.package in s.packages), None)
             for p in spec.parts:
-                self.states[p] = "not built" if not self.timed_out else "not checked"
-                self.why_parts[p] = ("%s did not build: %s" % (", ".join(item.packages), item.first_error)
+                self.states[p] = "not built" if not (self.timed_out or self.limit) else "not checked"
+                self.why_parts[p] = ("%s during the build" % self.runner.capacity.words(self.limit) if self.limit else
+                                     "%s did not build: %s" % (", ".join(item.packages), item.first_error)
                                      if item and item.first_error else
                                      "the build timed out" if self.timed_out else "its packages did not build")
         self.runs = [(p, c) for p, c in self.runs if p in built_parts]
         return True
 
     def check(self) -> bool:
-        """Run the checker on the parts that built; False when interrupted."""
-        if not self.runs or self.timed_out:
+        """Run the checker on the parts that built; False when interrupted.  Its result and report
+        are what came through its result channel, never a file of the sandbox's."""
+        if not self.runs or self.timed_out or self.limit:
             return True
         record, rubric = self.record, self.rubric
         os.makedirs(self.checker_out, exist_ok=True)
@@ -271,31 +284,42 @@ class _Grading:
         env = clean_env(self.settings.env, self.root, port)
         spec_q4 = rubric.node("q4")
         rotmat = bool(spec_q4 and spec_q4.rotmat and "q4" in dict(self.runs))
+        channel = ResultChannel()
         argv = (["/bin/bash", "--noprofile", "--norc", "-c", _CHECK_SCRIPT, "bash", self.devel_ws,
-                 "http://127.0.0.1:%d" % port] + checker_command(self.settings.checker, self.runs, rotmat, self.checker_out,
-                                                                 self._fallbacks()))
-        result = self.runner.run(argv, self.root, env, self.check_log, self.deadline - time.monotonic(), self.stop)
+                 "http://127.0.0.1:%d" % port, str(channel.fd)] + checker_command(self.settings.checker, self.runs, rotmat, self.checker_out,
+                                                                 self._fallbacks(), result_fd=channel.fd))
+        try:
+            result = self.runner.run(argv, self.root, env, self.check_log, self.deadline - time.monotonic(), self.stop,
+                                     channel=channel)
+        finally:
+            data = channel.finish()
         if result.interrupted:
             return False
         record.check = {"ran": True, "exit_status": result.returncode, "seconds": round(result.seconds, 3),
                         "first_error": ""}
         self.timed_out = result.timed_out
+        self.limit = result.limit
+        record.check["peak"] = result.peak          # the most the check had at once: tasks, memory, disk
+        if result.limit:
+            record.check["limit"] = result.limit
         if not self.timed_out:
-            path = os.path.join(self.checker_out, "result.json")
             parsed = None
             try:
-                if not _inside(path, self.root):
-                    raise ValueError("result.json is a link out of the sandbox's folder")
-                raw = read_json(path)
+                if channel.too_long:
+                    raise ValueError("the checker sent more than %d bytes through its result channel" % channel.limit)
+                raw, report = parse_channel(data)
                 parsed = parse_result(raw)
             except ValueError as exc:
-                self.check_failed = True
-                record.check["first_error"] = ("no readable result (%s); the checker's last line: %s"
-                                               % (exc, _last_line(self.check_log)))
+                if not self.limit:          # stopped at a limit before it sent anything: the parts say why
+                    self.check_failed = True
+                    record.check["first_error"] = ("no readable result (%s); the checker's last line: %s"
+                                                   % (exc, _last_line(self.check_log)))
             if parsed is not None:
                 self._note_programs(parsed.processes)
                 write_json(os.path.join(self.work, "result.json"), raw)
-                if parsed.exit_status == 2 or result.returncode not in (0, 1):
+                with open(os.path.join(self.work, "checker_report.md"), "w", encoding="utf-8") as fh:
+                    fh.write(report)
+                if not self.limit and (parsed.exit_status == 2 or result.returncode not in (0, 1)):
                     self.check_failed = True
                     record.check["first_error"] = ("; ".join(parsed.errors[:2]) or _last_line(self.check_log)
                                                    or "the checker exited with status %s" % result.returncode)
@@ -304,13 +328,20 @@ class _Grading:
                         entry = parsed.parts.get(p)
                         if entry is not None and entry.get("verdict") in ("pass", "fail"):
                             self.states[p] = "checked"
+                        elif self.limit:
+                            continue            # not checked: the sandbox was stopped before it
                         else:
                             self.states[p] = "missing"
-                            self.why_parts[p] = _process_cause(entry) or "not found by the checker"
+                            # the reason the checker gives (a callback's exception and its line, the
+                            # process's first error), as every page shows it
+                            self.why_parts[p] = (named_cause(entry) or (feedback.main_cause(entry) if entry else "")
+                                                 or NOT_FOUND)
         for part, _ in self.runs:
             for p in rubric.node(part).parts:
                 if self.states[p] == "not checked":
-                    self.why_parts[p] = ("the check timed out" if self.timed_out else
+                    self.why_parts[p] = ("%s during the check" % self.runner.capacity.words(self.limit)
+                                         if self.limit else
+                                         "the check timed out" if self.timed_out else
                                          "the checker could not check" if self.check_failed else
                                          "the check gave no result")
         return True
@@ -343,9 +374,15 @@ class _Grading:
         record, states = self.record, self.states
         record.part_states = states
         record.why_parts = self.why_parts
-        record.status = decide_status(self.intake_error, self.timed_out, self.built_any, self.check_failed, states)
+        record.status = decide_status(self.intake_error, self.timed_out, self.built_any, self.check_failed, states,
+                                      limit=bool(self.limit))
+        if self.limit:
+            record.limit = self.runner.capacity.words(self.limit)
         if not record.why:
-            if record.status == "timeout":
+            if record.status == "limit":
+                record.why = "%s during the %s; it was stopped there: the parts checked before it are marked" % (
+                    record.limit, "check" if record.check.get("ran") else "build")
+            elif record.status == "timeout":
                 record.why = "stopped at the wall-time limit of %g s (%s)" % (
                     self.settings.timeout, "during the check" if record.check.get("ran") else "during the build")
             elif record.status == "build_failed":
@@ -373,7 +410,7 @@ def grade_student(student: Student, settings: Settings, runner: Runner,
     folder = os.path.join(settings.out, student.key)
     content = cache.content_digest(student.sources)
     key = cache.cache_key(content, settings.checker_version, settings.rubric.layout_digest,
-                          settings.cache_settings(runner.sandbox))
+                          settings.cache_settings(runner.sandbox, runner))
     old = os.path.join(folder, "student.json")
     if not settings.regrade and os.path.isfile(old):
         try:
@@ -454,8 +491,8 @@ def _write(folder: str, work: str, root: str, record: StudentRecord, build_logs:
     for path in build_logs + [check_log]:
         if path and os.path.isfile(path):
             tail_copy(path, os.path.join(logs, os.path.basename(path)))
-    report = os.path.join(checker_out, "report.md")
-    if os.path.isfile(report) and _inside(report, root):
+    report = os.path.join(work, "checker_report.md")        # as it came through the result channel
+    if os.path.isfile(report):
         copy = os.path.join(logs, "checker_report.md")
         tail_copy(report, copy, 4 * LOG_TAIL)
         _relative_to_report(copy, checker_out)

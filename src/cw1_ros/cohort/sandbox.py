@@ -1,7 +1,10 @@
 """Running a student's build and check: in a bubblewrap sandbox, or (``--no-sandbox``) without.
 
-The sandbox of one run (:meth:`Runner.command`)::
+The sandbox of one run (:meth:`Runner.command`, after :meth:`.capacity.Group.prefix` in
+:meth:`Runner.run`)::
 
+    [sh -c 'echo $$ > .../cgroup.procs ...; exec "$@"' | systemd-run --scope -p TasksMax=...]
+                                       the run's cgroup, entered before anything else starts
     [bwrap --dev-bind / / --tmpfs /root --ro-bind /root/cw1 ... --]
                                        as root, when nobody could not reach what the grading needs
                                        (a checkout in /root): a mount namespace that lays it open
@@ -26,11 +29,21 @@ The sandbox of one run (:meth:`Runner.command`)::
   root, the run first becomes ``nobody`` (root without capabilities could still write what root
   owns, e.g. the kernel's sysctls);
 * limits per process (prlimit): CPU seconds, address space, file size, open files; the wall time
-  of the whole run (:meth:`Runner.run` kills it: the sandbox and all in it end).
+  of the whole run (:meth:`Runner.run` kills it: the sandbox and all in it end);
+* the capacity of the whole run (:class:`cw1.cohort.limits.Capacity`): a cgroup of its own
+  (:mod:`.capacity`; its first process enters it, before the sandbox starts) bounds its
+  processes and threads and its memory together, and the work folder's size is watched
+  (:class:`~.capacity.DiskWatch`).  A run that reaches a limit is stopped: every process of it
+  but the checker is killed, the checker is asked to stop (SIGTERM: it sends what it graded so
+  far) and given :data:`LIMIT_GRACE` s, then the cgroup is killed; :attr:`RunResult.limit` says
+  which limit.
+
+The checker's result leaves the sandbox through a pipe (:class:`ResultChannel`), whose write
+end only the checker holds (``--result-fd``), never through a file the sandbox can write.
 
 Without the sandbox a run is a process group of its own with the same limits, HOME and TMPDIR in
 its workspace and its own master port; processes that leave the group are looked for by a token
-in their environment and killed (best effort).
+in their environment and killed (best effort), and the cgroup, where there is one, holds them all.
 """
 from __future__ import annotations
 
@@ -44,10 +57,15 @@ import tempfile
 import threading
 import time
 import uuid
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Sequence
 
-__all__ = ["SandboxUnavailable", "Limits", "RunResult", "Runner", "clean_env", "kill_all", "NOBODY"]
+from cw1.cohort.limits import Capacity
+
+from .capacity import Cgroups, DiskWatch
+
+__all__ = ["SandboxUnavailable", "Limits", "RunResult", "ResultChannel", "Runner", "clean_env", "kill_all", "NOBODY",
+           "LIMIT_GRACE", "CHANNEL_LIMIT"]
 
 NOBODY = (65534, 65534)
 CLEAN_PATH = "/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin"
@@ -61,6 +79,10 @@ _NAMESPACE_HINT = (": it needs user namespaces (sysctl kernel.unprivileged_usern
                    " not in a chroot; in a container, one that allows them)")
 _LIVE = set()
 _LIVE_LOCK = threading.Lock()
+#: Seconds a checker is given to stop and send what it graded once its sandbox reached a limit.
+LIMIT_GRACE = 30.0
+#: The most a checker may send through its result channel [bytes] (its result and its report).
+CHANNEL_LIMIT = 24 * 1024 * 1024
 
 
 class SandboxUnavailable(Exception):
@@ -80,10 +102,85 @@ class Limits:
 
 @dataclass
 class RunResult:
+    """How a run ended: returncode (None when the grader ended it), timed_out (the wall time),
+    interrupted (the stop event), seconds; limit: the capacity limit it reached ("processes",
+    "memory", "disk", or ""); peak: the most it had at once, where known ({"tasks",
+    "memory_bytes", "disk_bytes"}: numbers or None)."""
+
     returncode: Optional[int]
     timed_out: bool
     interrupted: bool
     seconds: float
+    limit: str = ""
+    peak: Dict[str, Optional[int]] = field(default_factory=dict)
+
+
+class ResultChannel:
+    """The pipe a checker sends its result through (``--result-fd``), out of the sandbox.
+
+    The grader keeps the read end and reads it in a thread while the run goes on (at most
+    ``limit`` bytes: beyond, the rest is not read and :attr:`too_long` is set); the write end
+    :attr:`fd` is passed to the run's first process alone and closed here once it started.  Only
+    the checker holds it then: it makes it non-inheritable and itself non-dumpable, so the
+    student's processes (the same user) cannot write it, nor open it through ``/proc``.
+    :attr:`data` is what came, complete once :meth:`finish` returned."""
+
+    def __init__(self, limit: int = CHANNEL_LIMIT):
+        self._read_fd, self.fd = os.pipe()
+        self.limit = limit
+        self.data = b""
+        self.too_long = False
+        self._thread = threading.Thread(target=self._read, name="result-channel", daemon=True)
+        self._writer_open = True
+
+    def _read(self):
+        chunks, size, fd = [], 0, self._read_fd
+        try:
+            while True:
+                chunk = os.read(fd, 65536)
+                if not chunk:
+                    break
+                size += len(chunk)
+                if size > self.limit:
+                    self.too_long = True
+                    break
+                chunks.append(chunk)
+        finally:
+            self.data = b"".join(chunks)
+            os.close(fd)
+
+    def started(self):
+        """The run started: the grader's copy of the write end is closed, the reading begins."""
+        self.close_writer()
+        self._thread.start()
+
+    def close_writer(self):
+        if self._writer_open:
+            self._writer_open = False
+            os.close(self.fd)
+
+    def finish(self, timeout: float = 10.0) -> bytes:
+        """What came through the channel once every writer is gone (the run has ended)."""
+        self.close_writer()
+        if self._thread.ident is not None:
+            self._thread.join(timeout)
+        elif self._read_fd is not None:         # the run never started: nothing was read
+            os.close(self._read_fd)
+        self._read_fd = None
+        return self.data
+
+
+def _ns_pids(pid: int) -> List[int]:
+    """The pids of a process in each PID namespace from /proc's down to its own (``NSpid``):
+    one number for a process of the grader's namespace, two for one in a sandbox."""
+    try:
+        with open("/proc/%d/status" % pid) as fh:
+            for line in fh:
+                if line.startswith("NSpid:"):
+                    return [int(w) for w in line.split()[1:]]
+    except (OSError, ValueError):
+        pass
+    return []
 
 
 def clean_env(base: Dict[str, str], workspace: str, master_port: int = 11311) -> Dict[str, str]:
@@ -168,13 +265,19 @@ class Runner:
 
     hide: folders the sandbox hides (the cohort folder, OUT, the grader's work folder); need:
     folders it must still see read-only (this package, its workspace, the venv, the checker);
-    limits: per-process limits; bwrap: the bubblewrap program (found on PATH when None).
+    limits: per-process limits; bwrap: the bubblewrap program (found on PATH when None);
+    capacity: the limits of each run as a whole; cgroups: where each run gets its cgroup
+    (:func:`.capacity.open_cgroups`), None where there is none (then processes and memory are
+    bounded per process only; the work folder's size is watched either way).
     """
 
     def __init__(self, sandbox: bool = True, hide: Sequence[str] = (), need: Sequence[str] = (),
-                 limits: Optional[Limits] = None, bwrap: Optional[str] = None):
+                 limits: Optional[Limits] = None, bwrap: Optional[str] = None, capacity: Optional[Capacity] = None,
+                 cgroups: Optional[Cgroups] = None):
         self.sandbox = sandbox
         self.limits = limits or Limits()
+        self.capacity = capacity or Capacity()
+        self.cgroups = cgroups
         self.as_nobody = sandbox and os.geteuid() == 0
         self.bwrap = bwrap or shutil.which("bwrap") or ""
         home = os.path.expanduser("~")
@@ -337,26 +440,51 @@ class Runner:
 
     # ---------------------------------------------------------------------------------------
     def run(self, argv: Sequence[str], workspace: str, env: Dict[str, str], log: str, timeout: float,
-            stop: Optional[threading.Event] = None) -> RunResult:
+            stop: Optional[threading.Event] = None, channel: Optional[ResultChannel] = None) -> RunResult:
         """Run argv (in the sandbox of ``workspace``) with its output to the file ``log``; wait at
-        most ``timeout`` s (then kill it: timed_out), or until ``stop`` is set (interrupted)."""
+        most ``timeout`` s (then kill it: timed_out), or until ``stop`` is set (interrupted), or
+        until the run reaches a limit of its capacity (limit: it is stopped, a checker first
+        asked to send what it graded).  channel: the checker's result channel (its write end is
+        passed to the run's first process)."""
         started = time.monotonic()
         if timeout <= 0:
             return RunResult(None, True, False, 0.0)
         token = uuid.uuid4().hex
         env = dict(env)
         env[_TOKEN_VAR] = token
-        with open(log, "ab") as out:
-            proc = subprocess.Popen(self.command(argv, workspace), stdout=out, stderr=subprocess.STDOUT,
-                                    stdin=subprocess.DEVNULL, env=env, cwd=workspace, start_new_session=True)
+        group = None
+        if self.cgroups is not None:
+            try:
+                group = self.cgroups.group()
+            except OSError as exc:           # the run goes on with the per-process limits, and says so
+                with open(log, "ab") as out:
+                    out.write(("grade_cohort: no cgroup for this run (%s): processes and memory are bounded per "
+                               "process only\n" % (exc.strerror or exc)).encode())
+        watch = DiskWatch(workspace, self.capacity.disk_bytes)
+        command = (group.prefix() if group is not None else []) + self.command(argv, workspace)
+        try:
+            with open(log, "ab") as out:
+                proc = subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                        env=env, cwd=workspace, start_new_session=True,
+                                        pass_fds=(channel.fd,) if channel is not None else ())
+        except BaseException:
+            if group is not None:
+                group.remove()
+            raise
+        if channel is not None:
+            channel.started()
         with _LIVE_LOCK:
             _LIVE.add(proc)
         timed_out = interrupted = False
+        limit = ""
+        peak: Dict[str, Optional[int]] = {}
         try:
+            if group is not None:
+                group.started(proc.pid)
             deadline = started + timeout
             while True:
                 try:
-                    proc.wait(timeout=min(0.2, max(0.01, deadline - time.monotonic())))
+                    proc.wait(timeout=min(0.1, max(0.01, deadline - time.monotonic())))
                     break
                 except subprocess.TimeoutExpired:
                     pass
@@ -366,7 +494,14 @@ class Runner:
                 if time.monotonic() >= deadline:
                     timed_out = True
                     break
+                limit = (group.hit() if group is not None else "") or ("disk" if watch.over() else "")
+                if limit:
+                    if channel is not None and group is not None:
+                        self._stop_for_limit(proc, group, deadline)
+                    break
         finally:
+            if group is not None:
+                group.kill()
             try:
                 os.killpg(proc.pid, signal.SIGKILL)     # whatever is left in its group
             except (ProcessLookupError, PermissionError):
@@ -376,5 +511,53 @@ class Runner:
                 _LIVE.discard(proc)
             if not self.sandbox:
                 _kill_marked(token)
-        code = None if (timed_out or interrupted) else proc.returncode
-        return RunResult(code, timed_out, interrupted, time.monotonic() - started)
+            if group is not None:
+                if not (limit or timed_out or interrupted):
+                    limit = group.hit()          # reached at the very end (a process the kernel killed)
+                peak = group.peak()
+                group.remove()
+        if not (limit or timed_out or interrupted):
+            watch.due_now()
+            limit = "disk" if watch.over() else ""
+        peak["disk_bytes"] = watch.peak
+        code = None if (timed_out or interrupted or limit) else proc.returncode
+        return RunResult(code, timed_out, interrupted, time.monotonic() - started, limit, peak)
+
+    def _stop_for_limit(self, proc: subprocess.Popen, group, deadline: float):
+        """The run of a check reached a limit: every process in its cgroup is killed but the
+        sandbox's own (bubblewrap, outside its PID namespace, and its init, PID 1 inside) and the
+        checker (PID 2 inside: bubblewrap's first child, which execs the checker; without the
+        sandbox the run's first process), which gets SIGTERM: it stops what it started and sends
+        what it graded.  Until it has ended, at most :data:`LIMIT_GRACE` s and never past the
+        run's deadline; processes started meanwhile are killed too."""
+        end = min(time.monotonic() + LIMIT_GRACE, deadline)
+        told = False
+        while proc.poll() is None and time.monotonic() < end:
+            checker = None
+            for pid in group.pids():
+                ns = _ns_pids(pid)
+                if self.sandbox:
+                    if len(ns) < 2 or ns[-1] == 1:
+                        continue
+                    if ns[-1] == 2:
+                        checker = pid
+                        continue
+                elif pid == proc.pid:
+                    checker = pid
+                    continue
+                try:
+                    os.kill(pid, signal.SIGKILL)
+                except (ProcessLookupError, PermissionError):
+                    pass
+            if checker is None:
+                return                          # the checker is gone: nothing will be sent
+            if not told:
+                try:
+                    os.kill(checker, signal.SIGTERM)
+                except (ProcessLookupError, PermissionError):
+                    return
+                told = True
+            try:
+                proc.wait(timeout=0.05)
+            except subprocess.TimeoutExpired:
+                pass
