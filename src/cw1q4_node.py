@@ -21,6 +21,7 @@ from std_msgs.msg import Float64
 from cw1.rotations import matrix_to_quat, quat_to_rotvec, quat_to_zyx
 from cw1.srv import (quat2rodrigues, quat2rodriguesResponse, quat2zyx,
                      quat2zyxResponse, rotmat2quat, rotmat2quatResponse)
+from cw1_ros.node import init_node
 
 
 def _convert(function, value):
@@ -79,7 +80,7 @@ def handle_rotmat2quat(req):
 
 
 def main():
-    rospy.init_node("rotation_converter")
+    init_node("rotation_converter")
     rospy.Service("quat2zyx", quat2zyx, handle_quat2zyx)
     rospy.Service("quat2rodrigues", quat2rodrigues, handle_quat2rodrigues)
     rospy.Service("rotmat2quat", rotmat2quat, handle_rotmat2quat)

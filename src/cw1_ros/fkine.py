@@ -63,6 +63,7 @@ from cw1.models import get_model
 from cw1_ros.joint_states import (DUPLICATE, EMPTY, INVALID, LENGTH, MISSING, NO_TIME, REPEATED,
                                   SKIP_KINDS, UNNAMED, JointStateReader, Skip, Warnings,
                                   check_joint_names, queue_size_param)
+from cw1_ros.node import init_node
 
 __all__ = ["Skip", "SKIP_KINDS", "EMPTY", "UNNAMED", "LENGTH", "DUPLICATE", "MISSING", "INVALID",
            "REPEATED", "NO_TIME", "FkineBroadcaster", "main"]
@@ -245,7 +246,7 @@ def main(default_model):
     default_model: the ``~model`` used when that parameter is not set ("5b" or "5d").
     Invalid parameters end the node with a fatal log message and exit status 1.
     """
-    rospy.init_node(f"fkine_{default_model}")
+    init_node(f"fkine_{default_model}")
     try:
         node, queue_size, what = _read_params(default_model)
     except (ValueError, OSError) as exc:

@@ -45,6 +45,7 @@ from sensor_msgs.msg import JointState
 
 from cw1_ros.joint_states import (INVALID, JointStateReader, Skip, Warnings, finite_sum,
                                   queue_size_param)
+from cw1_ros.node import init_node
 
 __all__ = ["JointStateGuard", "main"]
 
@@ -137,7 +138,7 @@ def main():
 
     Invalid parameters end the node with a fatal log message and exit status 1.
     """
-    rospy.init_node("joint_state_guard")
+    init_node("joint_state_guard")
     try:
         guard, queue_size = _read_params()
     except ValueError as exc:

@@ -31,6 +31,7 @@ from sensor_msgs.msg import JointState
 from cw1.models import JOINT_NAMES, readings_5b
 from cw1_ros.joint_states import (INVALID, JointStateReader, Skip, Warnings, finite_sum,
                                   queue_size_param)
+from cw1_ros.node import init_node
 
 __all__ = ["Readings5b", "main"]
 
@@ -86,7 +87,7 @@ class Readings5b:
 
 def main():
     """Node program: init_node, read the private parameters, subscribe, spin."""
-    rospy.init_node("readings_5b")
+    init_node("readings_5b")
     try:
         queue_size = queue_size_param()
         node = Readings5b(warn_period=rospy.get_param("~warn_period", 5.0))
