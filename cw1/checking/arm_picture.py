@@ -232,6 +232,17 @@ def _notes(frames: ArmFrames, said: Sequence[str] = ()) -> List[str]:
     return out
 
 
+def _restates(line: str, table: Optional[feedback.DHTable]) -> bool:
+    """Whether a caller's line says nothing but causes of ``table`` (a check's cause is often
+    the table's causes joined by "; "): the caption names each of those on its own line."""
+    if table is None or not table.causes:
+        return False
+    rest = strip_pointer(line)
+    for cause in sorted((strip_pointer(c) for c in table.causes), key=len, reverse=True):
+        rest = rest.replace(cause, "")
+    return not rest.strip(" ;.")
+
+
 def caption(frames, table=None, text: Sequence[str] = ()) -> List[str]:
     """The caption of a part's picture (see the module doc): ``text`` (the caller's lines), the
     causes of ``table`` (the part's ``"table"``, a dict as in the --json result, or a
@@ -243,8 +254,9 @@ def caption(frames, table=None, text: Sequence[str] = ()) -> List[str]:
         return []
     if table is not None and not isinstance(table, feedback.DHTable):
         table = feedback.read_table(table)
-    out = [t.strip() for t in text if t and t.strip()]
-    out += _cause_lines(frames, table)
+    causes = _cause_lines(frames, table)
+    out = [t.strip() for t in text if t and t.strip() and not _restates(t, table)]
+    out += causes
     worst = _worst_line(frames)
     if worst:
         out.append(worst)

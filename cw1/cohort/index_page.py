@@ -2,7 +2,8 @@
 
 One self-contained page (inline CSS, one small inline script, nothing fetched but the files of
 OUT beside it): the gradebook (one row per student: the student's key linking to their page
-``<student>/report.html``, the name, the status, each part's marks with its main cause and, for a
+``<student>/report.html``, the name, the status, each part's marks with its main cause (its other
+causes of lost marks one click away) and, for a
 Q5 part that lost marks, a small picture of the student's arm beside the reference linking to
 their page, the total), sortable by any column with a click on its heading (or Enter) and
 readable as a plain table with scripts off; links to the other outputs (the Moodle files, the gradebook CSV, the
@@ -128,6 +129,18 @@ def _moodle_section(moodle: dict) -> List[str]:
     return out
 
 
+def _cause_cell(causes) -> str:
+    """A part's causes in its cell: the main cause, the others one click away ("and 2 more")."""
+    causes = [c for c in ([causes] if isinstance(causes, str) else causes or ()) if c]
+    if not causes:
+        return ""
+    out = '<div class="cause">%s</div>' % escape(causes[0])
+    if len(causes) > 1:
+        out += '<details class="cause"><summary>and %d more</summary>%s</details>' % (
+            len(causes) - 1, "".join("<div>%s</div>" % escape(c) for c in causes[1:]))
+    return out
+
+
 def index_page(rows: Sequence[Dict[str, object]], parts: Sequence[str], part_totals: Dict[str, float],
                rubric_total: float, run: dict, summary_markdown: str = "",
                links: Sequence[Tuple[str, str]] = (), rubric_text: str = "", rubric_name: str = "",
@@ -135,7 +148,8 @@ def index_page(rows: Sequence[Dict[str, object]], parts: Sequence[str], part_tot
     """The index page.
 
     rows: one per student, sorted as shown first: {"student", "name", "status", "total",
-    "marks": {part: marks}, "causes": {part: main cause}, "page": the student's page relative to
+    "marks": {part: marks}, "causes": {part: its causes of lost marks, main cause first (a list, or
+    one cause)}, "page": the student's page relative to
     OUT, "limit": the capacity limit its sandbox reached, in words, or "", "pictures": {part: the
     data: URL of the thumbnail of its picture (a Q5 part that lost marks)}}; parts: the part columns
     in order; part_totals: {part: its marks}; run: the run's facts (run.json); summary_markdown:
@@ -157,7 +171,7 @@ def index_page(rows: Sequence[Dict[str, object]], parts: Sequence[str], part_tot
     body += ["<h2>Gradebook</h2>",
              '<p class="note">Click a column\'s heading to sort by it (again: the other way round). Each part '
              'shows its marks and its main cause (the cause that explains most of its failed checks, advice '
-             'that cost marks counted, or why it was not checked); a Q5 part that lost marks, a small picture of '
+             'that cost marks counted, or why it was not checked), its other causes under "more"; a Q5 part that lost marks, a small picture of '
              'the student\'s arm (solid) beside the reference (dashed), which opens their page.</p>',
              '<table id="gradebook">', "<thead><tr>",
              '<th data-col="student">student</th>', '<th data-col="name">name</th>',
@@ -179,11 +193,9 @@ def index_page(rows: Sequence[Dict[str, object]], parts: Sequence[str], part_tot
         thumbs = r.get("pictures") or {}
         for part in parts:
             m = float(marks.get(part, 0.0))
-            cause = causes.get(part) or ""
             thumb = str(thumbs.get(part) or "")
             cells.append('<td class="num" data-sort="%s">%s%s%s</td>' % (
-                escape(format_marks(m)), escape(format_marks(m)),
-                '<div class="cause">%s</div>' % escape(cause) if cause else "",
+                escape(format_marks(m)), escape(format_marks(m)), _cause_cell(causes.get(part)),
                 '<a class="arm" href="%s"><img src="%s" alt="%s: the arm beside the reference" width="120" '
                 'height="90"></a>' % (escape(r["page"]), escape(thumb), escape(PART_LABELS.get(part, part)))
                 if thumb.startswith("data:image/png;base64,") else ""))

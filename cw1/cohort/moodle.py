@@ -54,7 +54,7 @@ import os
 import re
 import zipfile
 from dataclasses import dataclass, field
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple, Union
 
 from cw1.checking.results import PART_LABELS
 
@@ -258,8 +258,8 @@ class FeedbackEntry:
 
     student: the key; participant: the Moodle participant id ("" when the submission came
     without one); name: the full name; status: the gradebook status; total: the marks by the
-    rubric; parts: [(part, marks, of, main cause)] in rubric order; page: the feedback page
-    (HTML text); graded: the marks may go into Moodle (every status but those of NOT_GRADED).
+    rubric; parts: [(part, marks, of, its causes of lost marks, the main one first: a list, or
+    one cause)] in rubric order; page: the feedback page (HTML text); graded: the marks may go into Moodle (every status but those of NOT_GRADED).
     """
 
     student: str
@@ -267,7 +267,7 @@ class FeedbackEntry:
     name: str
     status: str
     total: float
-    parts: List[Tuple[str, float, float, str]]
+    parts: List[Tuple[str, float, float, Union[str, Sequence[str]]]]
     page: str
     graded: bool = True
 
@@ -300,24 +300,31 @@ def feedback_comment(entry: FeedbackEntry, rubric_total: float, grade: Optional[
                      maximum: Optional[str] = None, page_name: str = "report.html",
                      limit: int = FEEDBACK_LIMIT) -> str:
     """The worksheet's Feedback comments of one student: short HTML (every text escaped) with the
-    marks, each part's marks and main cause, and where the full report is (the feedback file
-    page_name); at most ``limit`` characters, causes shortened first."""
+    marks, each part's marks and every cause of its lost marks (one after its marks, several in
+    a list of their own), and where the full report is (the feedback file page_name); at most
+    ``limit`` characters, causes shortened first, then the last ones left to the report."""
     def build(cause_limit: Optional[int]) -> str:
         head = "Marks: %s of %s" % (format_marks(entry.total), format_marks(rubric_total))
         if grade is not None and maximum is not None:
             head += " (grade %s of %s)" % (grade, maximum)
         out = ["<p><strong>%s</strong>, %s.</p>" % (html.escape(head), html.escape(entry.status.replace("_", " "))),
                "<ul>"]
-        for part, marks, of, cause in entry.parts:
+        for part, marks, of, causes in entry.parts:
             line = "%s: %s of %s" % (PART_LABELS.get(part, part), format_marks(marks), format_marks(of))
-            if cause and cause_limit != 0:
-                line += ": " + (_clip(cause, cause_limit) if cause_limit else " ".join(cause.split()))
-            out.append("<li>%s</li>" % html.escape(line))
+            causes = [c for c in ([causes] if isinstance(causes, str) else causes or ()) if c]
+            causes = [_clip(c, cause_limit) if cause_limit else " ".join(c.split())
+                      for c in (causes if cause_limit != 0 else ())]
+            if len(causes) > most:
+                causes = causes[:most] + ["and %d more: see %s" % (len(causes) - most, page_name)]
+            if len(causes) == 1:
+                line += ": " + causes[0]
+            out.append("<li>%s%s</li>" % (html.escape(line), "<ul>%s</ul>" % "".join(
+                "<li>%s</li>" % html.escape(c) for c in causes) if len(causes) > 1 else ""))
         out += ["</ul>", "<p>%s</p>" % html.escape(
             "The whole report, check by check, is the feedback file %s." % page_name)]
         return "".join(out)
 
-    for cause_limit in (None, 300, 160, 80, 40, 0):
+    for cause_limit, most in ((None, 99), (300, 99), (160, 99), (80, 99), (80, 4), (60, 2), (40, 1), (0, 0)):
         text = build(cause_limit)
         if len(text) <= limit:
             return text

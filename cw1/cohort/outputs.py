@@ -130,7 +130,7 @@ def write_outputs(out: str, keys: List[str], rubric: Rubric, run: dict,
         records.append(record)
         results[key] = result
         marks[key] = m
-        causes = {p: summary.main_cause(record, result, p, rubric) for p in rubric.part_keys}
+        causes = {p: summary.lost_causes(record, result, p, rubric) for p in rubric.part_keys}
         page_rows.append({"student": record.student, "name": record.name, "status": record.status,
                           "total": row["total"], "marks": m, "causes": causes, "page": "%s/%s" % (key, PAGE),
                           "limit": record.limit,

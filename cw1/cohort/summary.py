@@ -10,8 +10,9 @@ most common mistakes, each named mistake counted on its own, once per student
 by part, with a trailing ``(file line N)`` dropped so that one mistake on different lines is one;
 the builds' first errors) and, apart from them, the most common causes of advice.
 
-:func:`main_cause` is the one cause a gradebook row shows for a part; :func:`why_not_checked`
-the reason of a part that was not checked, as every page gives it.
+:func:`main_cause` is the one cause a gradebook row shows for a part first, :func:`lost_causes`
+every cause of its lost marks; :func:`why_not_checked` the reason of a part that was not
+checked, as every page gives it.
 """
 from __future__ import annotations
 
@@ -28,7 +29,7 @@ from cw1.checking.source_lines import strip_pointer
 from .results import STATUSES, CheckerResult, StudentRecord
 from .rubric import Rubric
 
-__all__ = ["Summary", "summarise", "normalise_cause", "main_cause", "why_not_checked", "named_cause", "NOT_FOUND",
+__all__ = ["Summary", "summarise", "normalise_cause", "main_cause", "lost_causes", "why_not_checked", "named_cause", "NOT_FOUND",
            "student_mistakes", "difference_labels"]
 
 _FAILED = ("fail", "error")
@@ -167,6 +168,26 @@ def main_cause(record: StudentRecord, result: Optional[CheckerResult], part: str
         return " ".join(("%s: %s" % (state, why) if why else state).split())
     counted = rubric.counted_advice(part, entry) if rubric is not None else ()
     return " ".join(feedback.main_cause(entry, counted).split())
+
+
+def lost_causes(record: StudentRecord, result: Optional[CheckerResult], part: str,
+                rubric: Optional[Rubric] = None) -> List[str]:
+    """Every cause of one part of one student that took marks, most important first ([] when it
+    lost nothing): :func:`main_cause`, then the part's other causes of failed checks (and of
+    advice that costs marks by the rubric), each once, in the order of
+    :func:`cw1.checking.feedback.part_causes`; a failed check no cause explains gives its name and
+    detail.  A part that was not checked has one: its state and why."""
+    first = main_cause(record, result, part, rubric)
+    entry = result.parts.get(part) if result is not None else None
+    if not first or record.part_states.get(part, "not checked") != "checked" or not entry:
+        return [first] if first else []
+    counted = rubric.counted_advice(part, entry) if rubric is not None else ()
+    out = [first]
+    for c in feedback.part_causes(entry, counted):
+        text = " ".join((c.text or c.line()).split())
+        if not c.advice and text not in out:
+            out.append(text)
+    return out
 
 
 @dataclass

@@ -141,6 +141,22 @@ def test_a_passing_part_with_the_callers_words(readings):
     assert len(thumb) <= 30 * 1024
 
 
+def test_a_callers_line_that_only_joins_the_tables_causes_is_not_said_twice(readings):
+    """A check's cause is often the table's causes joined by "; " (with their source lines): the
+    caption names each cause once, on its own line; a caller's line with words of its own stays."""
+    wrong = edit(FIG, d={0: 0.075, 4: 0.2})
+    _, table, frames = part_of(readings, wrong)
+    pointer = " — cw1q5b_node.py line %d: `'d': [0.075, 0.0, 0.0, 0.0, 0.2],`"
+    table["causes"] = [table["causes"][0] + pointer % 21, table["causes"][1] + pointer % 21]
+    joined = "; ".join(table["causes"])
+    lines = arm_picture.caption(frames, table, [joined])
+    assert joined not in lines
+    assert [line.split(":")[0] for line in lines[:2]] == ["d1 = 0.075 m; the figure's is 0.147 m",
+                                                          "d5 = 0.2 m; the figure's is 0.218 m"]
+    own = joined + "; frame 5 is 0.018 m from arm_link_ee"
+    assert arm_picture.caption(frames, table, [own])[0] == own
+
+
 def test_no_frames_no_picture(tmp_path):
     path = str(tmp_path / "none.png")
     assert arm_picture.draw_part(None, None, path) == []

@@ -413,3 +413,38 @@ def test_5d_frame_5_at_arm_link_5_loses_level_b_and_says_why():
     assert summary.main_cause(record, res, "q5d") == ""                   # without a rubric: advice only
     block = "\n".join(feedback.part_block("Q5d", part, "pass", counted=r.counted_advice("q5d", part)))
     assert "- %s — 5d joint positions (b)" % words in block and "Advice (not counted" not in block
+
+
+def test_every_cause_of_lost_marks_reaches_the_row_and_the_feedback_comments():
+    """A 5b table with two mistakes (every joint backwards, d1 = 0.075 m) loses marks for both:
+    both are the part's lost causes (the main one first), the gradebook row shows the first and
+    the other one click away, the Feedback comments list both; a right part has none."""
+    from cw1.cohort import index_page, moodle
+    r = load_rubric()
+    part = checked_5b(changed(d=[0.075, 0, 0, 0, 0.218]), signs=(-1,) * 5)
+    record = results.StudentRecord("s", part_states={"q5b": "checked"})
+    res = results.parse_result(F.result([part]))
+    causes = summary.lost_causes(record, res, "q5b", r)
+    d1 = "d1 = 0.075 m; the figure's is 0.147 m"
+    assert causes[0] == summary.main_cause(record, res, "q5b", r)
+    assert len(causes) == 2 and d1 in causes and any(c.startswith("every joint turns the other way") for c in causes)
+    assert summary.lost_causes(record, results.parse_result(F.result([checked_5b(FIGURE)])), "q5b", r) == []
+
+    marks = r.part_marks("q5b", part)
+    entry = moodle.FeedbackEntry("s", "7", "A", "graded", marks, [("q5b", marks, 25, causes)], "")
+    comment = moodle.feedback_comment(entry, 25)
+    items = re.findall(r"<li>([^<]*)</li>", comment)
+    assert [c.replace("'", "&#x27;") for c in causes] == items
+    short = moodle.feedback_comment(entry, 25, limit=len(comment) - 1)      # each cause shortened
+    assert len(short) < len(comment) and len(re.findall(r"<li>([^<]*)</li>", short)) == 2
+    many = moodle.FeedbackEntry("s", "7", "A", "graded", marks, [("q5b", marks, 25, ["cause %d" % i + "x" * 200
+                                                                                     for i in range(30)])], "")
+    few = re.findall(r"<li>([^<]*)</li>", moodle.feedback_comment(many, 25))    # the last ones left to the page
+    assert few[0].startswith("cause 0x") and few[-1] == "and %d more: see report.html" % (31 - len(few))
+
+    page = index_page.index_page([{"student": "s", "name": "A", "status": "graded", "total": marks,
+                                   "marks": {"q5b": marks}, "causes": {"q5b": causes}, "page": "s/report.html"}],
+                                 ["q5b"], {"q5b": 25}, 25, {})
+    first, other = (c.replace("'", "&#x27;") for c in causes)
+    assert '<div class="cause">%s</div>' % first in page
+    assert "<summary>and 1 more</summary><div>%s</div>" % other in page
