@@ -51,6 +51,11 @@ JOBS = 2
 #: What else on the machine may take of its memory while the cohort is graded (the grader, the
 #: test, the page cache of 1 GiB written to disk, the other work of a shared machine).
 SLACK = 1 * GIB
+#: How far the kernel may take a cgroup past its memory limit: a task being OOM-killed, or an
+#: allocation that may not fail, is charged anyway ("force" in mm/memcontrol.c's try_charge),
+#: so the peak can pass the limit by a few pages (one page, 4 KiB, seen here). 8 children of
+#: 1 GiB each would pass it by GiBs.
+FORCED_CHARGE = 16 * 1024 ** 2
 WORDS = {"810002": "the sandbox reached its limit of 512 processes (a fork bomb, or processes that never end)",
          "810003": "the sandbox reached its limit of 1.5 GiB of memory",
          "810004": "the sandbox reached its limit of 1 GiB written"}
@@ -173,7 +178,7 @@ class GradeCohortCapacityTest(unittest.TestCase):
                 if state == "not checked":
                     self.assertIn(words, rec["why_parts"][part], (key, part))
         self.assertEqual(self.record(out, "810002")["check"]["peak"]["tasks"], 512)
-        self.assertLessEqual(self.record(out, "810003")["check"]["peak"]["memory_bytes"], MAX_MEMORY)
+        self.assertLessEqual(self.record(out, "810003")["check"]["peak"]["memory_bytes"], MAX_MEMORY + FORCED_CHARGE)
         disk = self.record(out, "810004")["check"]["peak"]["disk_bytes"]
         self.assertGreater(disk, GIB)
         self.assertLess(disk, GIB + 200 * 1024 ** 2, "the disk filler was stopped late")
