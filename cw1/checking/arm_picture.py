@@ -254,9 +254,8 @@ def caption(frames, table=None, text: Sequence[str] = ()) -> List[str]:
         return []
     if table is not None and not isinstance(table, feedback.DHTable):
         table = feedback.read_table(table)
-    causes = _cause_lines(frames, table)
     out = [t.strip() for t in text if t and t.strip() and not _restates(t, table)]
-    out += causes
+    out += _cause_lines(frames, table)
     worst = _worst_line(frames)
     if worst:
         out.append(worst)

@@ -3,9 +3,8 @@
 One self-contained page (inline CSS, one small inline script, nothing fetched but the files of
 OUT beside it): the gradebook (one row per student: the student's key linking to their page
 ``<student>/report.html``, the name, the status, each part's marks with its main cause (its other
-causes of lost marks one click away) and, for a
-Q5 part that lost marks, a small picture of the student's arm beside the reference linking to
-their page, the total), sortable by any column with a click on its heading (or Enter) and
+causes of lost marks one click away) and, for a Q5 part that lost marks, a small picture of the
+student's arm beside the reference linking to their page, the total), sortable by any column with a click on its heading (or Enter) and
 readable as a plain table with scripts off; links to the other outputs (the Moodle files, the gradebook CSV, the
 summary, ``similarity.html`` when there is one); the summary with its picture; the rubric; the
 run (checker version, when, ``-j``, seconds).
@@ -19,6 +18,7 @@ from cw1.checking.results import PART_LABELS
 
 from .limits import capacity_words, no_cgroup_note
 from .rubric import format_marks
+from .summary import cause_list
 from .webpage import escape, html_page, render_markdown
 
 __all__ = ["INDEX_POLICY", "SORT_SCRIPT", "MOODLE_LISTS", "index_page"]
@@ -131,7 +131,7 @@ def _moodle_section(moodle: dict) -> List[str]:
 
 def _cause_cell(causes) -> str:
     """A part's causes in its cell: the main cause, the others one click away ("and 2 more")."""
-    causes = [c for c in ([causes] if isinstance(causes, str) else causes or ()) if c]
+    causes = cause_list(causes)
     if not causes:
         return ""
     out = '<div class="cause">%s</div>' % escape(causes[0])
@@ -149,8 +149,7 @@ def index_page(rows: Sequence[Dict[str, object]], parts: Sequence[str], part_tot
 
     rows: one per student, sorted as shown first: {"student", "name", "status", "total",
     "marks": {part: marks}, "causes": {part: its causes of lost marks, main cause first (a list, or
-    one cause)}, "page": the student's page relative to
-    OUT, "limit": the capacity limit its sandbox reached, in words, or "", "pictures": {part: the
+    one cause)}, "page": the student's page relative to OUT, "limit": the capacity limit its sandbox reached, in words, or "", "pictures": {part: the
     data: URL of the thumbnail of its picture (a Q5 part that lost marks)}}; parts: the part columns
     in order; part_totals: {part: its marks}; run: the run's facts (run.json); summary_markdown:
     summary.md's text (its picture by a relative path); links: (relative path, what it is) of the
@@ -171,8 +170,9 @@ def index_page(rows: Sequence[Dict[str, object]], parts: Sequence[str], part_tot
     body += ["<h2>Gradebook</h2>",
              '<p class="note">Click a column\'s heading to sort by it (again: the other way round). Each part '
              'shows its marks and its main cause (the cause that explains most of its failed checks, advice '
-             'that cost marks counted, or why it was not checked), its other causes under "more"; a Q5 part that lost marks, a small picture of '
-             'the student\'s arm (solid) beside the reference (dashed), which opens their page.</p>',
+             'that cost marks counted, or why it was not checked), its other causes under "more"; a Q5 part '
+             'that lost marks, a small picture of the student\'s arm (solid) beside the reference (dashed), '
+             'which opens their page.</p>',
              '<table id="gradebook">', "<thead><tr>",
              '<th data-col="student">student</th>', '<th data-col="name">name</th>',
              '<th data-col="status">status</th>']

@@ -59,6 +59,7 @@ from typing import Dict, List, Optional, Sequence, Tuple, Union
 from cw1.checking.results import PART_LABELS
 
 from .rubric import format_marks
+from .summary import cause_list
 
 __all__ = ["IDENTIFIER", "FULL_NAME", "GRADE", "MAXIMUM", "MODIFIED_GRADE", "FEEDBACK", "PARTICIPANT", "STATUS",
            "CAN_CHANGE", "SCALE", "READ_COLUMNS", "WORKSHEET_COLUMNS", "NOT_GRADED", "FEEDBACK_LIMIT", "FeedbackEntry", "Worksheet", "WorksheetResult",
@@ -259,7 +260,8 @@ class FeedbackEntry:
     student: the key; participant: the Moodle participant id ("" when the submission came
     without one); name: the full name; status: the gradebook status; total: the marks by the
     rubric; parts: [(part, marks, of, its causes of lost marks, the main one first: a list, or
-    one cause)] in rubric order; page: the feedback page (HTML text); graded: the marks may go into Moodle (every status but those of NOT_GRADED).
+    one cause)] in rubric order; page: the feedback page (HTML text); graded: the marks may go
+    into Moodle (every status but those of NOT_GRADED).
     """
 
     student: str
@@ -303,7 +305,7 @@ def feedback_comment(entry: FeedbackEntry, rubric_total: float, grade: Optional[
     marks, each part's marks and every cause of its lost marks (one after its marks, several in
     a list of their own), and where the full report is (the feedback file page_name); at most
     ``limit`` characters, causes shortened first, then the last ones left to the report."""
-    def build(cause_limit: Optional[int]) -> str:
+    def build(cause_limit: Optional[int], most: int) -> str:
         head = "Marks: %s of %s" % (format_marks(entry.total), format_marks(rubric_total))
         if grade is not None and maximum is not None:
             head += " (grade %s of %s)" % (grade, maximum)
@@ -311,9 +313,8 @@ def feedback_comment(entry: FeedbackEntry, rubric_total: float, grade: Optional[
                "<ul>"]
         for part, marks, of, causes in entry.parts:
             line = "%s: %s of %s" % (PART_LABELS.get(part, part), format_marks(marks), format_marks(of))
-            causes = [c for c in ([causes] if isinstance(causes, str) else causes or ()) if c]
             causes = [_clip(c, cause_limit) if cause_limit else " ".join(c.split())
-                      for c in (causes if cause_limit != 0 else ())]
+                      for c in (cause_list(causes) if cause_limit != 0 else ())]
             if len(causes) > most:
                 causes = causes[:most] + ["and %d more: see %s" % (len(causes) - most, page_name)]
             if len(causes) == 1:
@@ -325,7 +326,7 @@ def feedback_comment(entry: FeedbackEntry, rubric_total: float, grade: Optional[
         return "".join(out)
 
     for cause_limit, most in ((None, 99), (300, 99), (160, 99), (80, 99), (80, 4), (60, 2), (40, 1), (0, 0)):
-        text = build(cause_limit)
+        text = build(cause_limit, most)
         if len(text) <= limit:
             return text
     return text[:limit]

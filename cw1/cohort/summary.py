@@ -29,8 +29,8 @@ from cw1.checking.source_lines import strip_pointer
 from .results import STATUSES, CheckerResult, StudentRecord
 from .rubric import Rubric
 
-__all__ = ["Summary", "summarise", "normalise_cause", "main_cause", "lost_causes", "why_not_checked", "named_cause", "NOT_FOUND",
-           "student_mistakes", "difference_labels"]
+__all__ = ["Summary", "summarise", "normalise_cause", "main_cause", "lost_causes", "cause_list", "why_not_checked",
+           "named_cause", "NOT_FOUND", "student_mistakes", "difference_labels"]
 
 _FAILED = ("fail", "error")
 _LOCATION = re.compile(r"\s*\((?:[^()]*\bline \d+|[^()\s]+:\d+)\)\s*$")
@@ -177,17 +177,22 @@ def lost_causes(record: StudentRecord, result: Optional[CheckerResult], part: st
     advice that costs marks by the rubric), each once, in the order of
     :func:`cw1.checking.feedback.part_causes`; a failed check no cause explains gives its name and
     detail.  A part that was not checked has one: its state and why."""
-    first = main_cause(record, result, part, rubric)
     entry = result.parts.get(part) if result is not None else None
-    if not first or record.part_states.get(part, "not checked") != "checked" or not entry:
-        return [first] if first else []
+    if record.part_states.get(part, "not checked") != "checked" or not entry:
+        return cause_list(main_cause(record, result, part, rubric))
     counted = rubric.counted_advice(part, entry) if rubric is not None else ()
-    out = [first]
+    out: List[str] = []
     for c in feedback.part_causes(entry, counted):
         text = " ".join((c.text or c.line()).split())
         if not c.advice and text not in out:
             out.append(text)
     return out
+
+
+def cause_list(causes) -> List[str]:
+    """A part's causes as :func:`lost_causes` gives them, from such a list or one cause ("" or
+    None: none)."""
+    return [c for c in ([causes] if isinstance(causes, str) else causes or ()) if c]
 
 
 @dataclass
